@@ -1,0 +1,5 @@
+"""Allow ``python -m stepcast``."""
+
+from stepcast.cli import main
+
+raise SystemExit(main())
