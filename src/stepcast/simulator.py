@@ -1,0 +1,265 @@
+"""The physical system: an individual walking the CPG gait in MuJoCo (DESIGN 4).
+
+``simulate_session`` is the one Python loop over time in stepcast. Everything it needs is resolved
+before the loop (ids, buffers, the open-loop joint targets of the whole session); each gait tick
+applies the servos' speed limit, steps the physics and fills preallocated buffers by index. It returns
+plain arrays (``SessionRecord``), never MuJoCo objects.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.cpg import LEGS, support_leg, wrap_phase
+from stepcast.errors import InvalidConfigError
+from stepcast.gait import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
+from stepcast.individuals import Individual
+from stepcast.mjcf import ModelIndex, load_model
+
+GRAVITY = 9.81  # [m/s^2]
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Simulation clock, fall detection and reset behaviour."""
+
+    physics_dt: float = 0.002  # MuJoCo time step [s]
+    gait_dt: float = 0.01  # gait loop period: 100 Hz [s]
+    fall_height: float = 0.6  # fall when the pelvis is below this share of its standing height [1]
+    fall_tilt: float = math.radians(45)  # fall when the trunk tilts more than this [rad]
+    stumble_tilt: float = math.radians(15)  # a stumble: tilt beyond this without a fall [rad]
+    settle_time: float = 1.0  # standing still (g = 0) at the start and after each reset [s]
+    start_time: float = 0.3  # after settling, the gait's rhythm ramps in over this time [s]
+    contact_threshold: float = 0.05  # a foot is in contact above this share of body weight [1]
+
+    def __post_init__(self) -> None:
+        if not (0 < self.physics_dt <= 0.01):
+            raise InvalidConfigError(f"physics_dt={self.physics_dt} s; valid: 0 to 0.01 s")
+        ratio = self.gait_dt / self.physics_dt
+        if not (self.gait_dt > 0 and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1):
+            raise InvalidConfigError(
+                f"gait_dt={self.gait_dt} s must be a whole multiple of physics_dt={self.physics_dt} s"
+            )
+        for name in ("fall_height", "contact_threshold"):
+            if not 0 < getattr(self, name) < 1:
+                raise InvalidConfigError(f"{name}={getattr(self, name)}; valid: between 0 and 1")
+        if not 0 < self.stumble_tilt < self.fall_tilt < math.pi / 2:
+            raise InvalidConfigError("need 0 < stumble_tilt < fall_tilt < pi/2 [rad]")
+        if self.settle_time < 0 or self.start_time < 0:
+            raise InvalidConfigError("settle_time and start_time must not be negative [s]")
+
+    @property
+    def warmup_ticks(self) -> int:
+        """Ticks of settling and gait start after each (re)start; their data are not valid."""
+        return round((self.settle_time + self.start_time) / self.gait_dt)
+
+    @property
+    def substeps(self) -> int:
+        return round(self.gait_dt / self.physics_dt)
+
+
+@dataclass
+class SessionRecord:
+    """Everything one walking session produced, sampled at the gait rate (n ticks).
+
+    All poses are in the world frame; positions in [m], quaternions (w, x, y, z), angles in [rad].
+    """
+
+    time: NDArray[np.float64]  # (n,) [s], time at the end of each tick
+    command_target: NDArray[np.float64]  # (n, 3) the command asked for
+    command: NDArray[np.float64]  # (n, 3) the rate-limited command the gait used
+    phase: NDArray[np.float64]  # (n,) gait phase [rad]
+    support: NDArray[np.int64]  # (n,) support leg of the gait (cpg.LEFT or cpg.RIGHT)
+    joints_commanded: NDArray[np.float64]  # (n, 12) servo set-points after the speed limit [rad]
+    joints_measured: NDArray[np.float64]  # (n, 12) servo encoders [rad]
+    trunk_position: NDArray[np.float64]  # (n, 3)
+    trunk_quaternion: NDArray[np.float64]  # (n, 4)
+    sole_position: NDArray[np.float64]  # (n, 2, 3) sole centres, cpg.LEGS order
+    sole_quaternion: NDArray[np.float64]  # (n, 2, 4)
+    contact_force: NDArray[np.float64]  # (n, 2) normal force on each sole [N]
+    fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
+    valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
+    falls: list[float] = field(default_factory=list)  # fall times [s]
+    stumbles: list[float] = field(default_factory=list)  # stumble times [s]
+    body_weight: float = 0.0  # [N]
+
+    @property
+    def n_ticks(self) -> int:
+        return len(self.time)
+
+
+def _yaw_quat(quat: NDArray[np.float64]) -> NDArray[np.float64]:
+    w, x, y, z = quat
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+def _plan_targets(
+    command_target: NDArray[np.float64],
+    start: int,
+    gait: GaitConfig,
+    sim: SimulationConfig,
+    out_command: NDArray[np.float64],
+    out_phase: NDArray[np.float64],
+    out_targets: NDArray[np.float64],
+) -> None:
+    """Open-loop plan from tick ``start`` on: rate-limited commands, phases, joint targets."""
+    n = len(command_target) - start
+    settle = min(n, round(sim.settle_time / sim.gait_dt))
+    wanted = command_target[start:].copy()
+    wanted[:settle] = 0.0
+    out_command[start:] = limit_rate(wanted, sim.gait_dt, gait.command_rate_limit)
+    # The CPG halts (phase held at 0, activity 0: the halt pose) while settling, then starts with
+    # the right swing while its activity ramps from 0 to 1.
+    ticks = np.maximum(np.arange(1, n + 1) - settle, 0)
+    out_phase[start:] = wrap_phase(math.pi * gait.step_frequency * sim.gait_dt * ticks)
+    activity = (
+        np.clip(ticks * sim.gait_dt / sim.start_time, 0.0, 1.0)
+        if sim.start_time > 0
+        else ((ticks > 0).astype(float))
+    )
+    out_targets[start:] = joint_targets(
+        out_command[start:], out_phase[start:], gait, activity
+    ).reshape(n, 12)
+
+
+def standing_pose(individual: Individual, model: mujoco.MjModel, index: ModelIndex) -> NDArray:
+    """qpos of the individual in the halt pose, feet on the floor, at the origin."""
+    data = mujoco.MjData(model)
+    halt = halt_pose(individual.gait).reshape(12)
+    data.qpos[index.servo_qpos] = halt
+    mujoco.mj_kinematics(model, data)
+    sole_z = data.site_xpos[index.sole_sites, 2].min()
+    data.qpos[2] -= sole_z - 0.0005  # soles half a millimetre above the floor
+    return data.qpos.copy()
+
+
+def simulate_session(
+    individual: Individual,
+    command_target: NDArray[np.float64],
+    sim: SimulationConfig | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    frame_every: int = 1,
+) -> SessionRecord:
+    """Walk ``individual`` through a command sequence, one command per gait tick.
+
+    Args:
+        individual: the robot, with its imperfections and gait configuration.
+        command_target: shape (n_ticks, 3), the desired command at each tick, in [-1, 1]; the gait
+            rate-limits it. The session starts (and restarts after each fall) with
+            ``sim.settle_time`` of standing.
+        sim: clock and fall detection; defaults to ``SimulationConfig()``.
+        progress: called as ``progress(done_ticks, n_ticks)`` about once per simulated second.
+        on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
+            it must not change the data.
+
+    Returns:
+        The session's record at the gait rate.
+    """
+    sim = sim or SimulationConfig()
+    command_target = validate_command(command_target).reshape(-1, 3)
+    n = len(command_target)
+    gait = individual.gait
+    model = load_model(individual, sim.physics_dt)
+    index = ModelIndex.of(model)
+    data = mujoco.MjData(model)
+    qpos_standing = standing_pose(individual, model, index)
+    data.qpos[:] = qpos_standing
+    mujoco.mj_forward(model, data)
+    weight = float(model.body_subtreemass[index.trunk_body]) * GRAVITY
+    standing_height = float(qpos_standing[2])
+
+    rec = SessionRecord(
+        time=sim.gait_dt * np.arange(1, n + 1),
+        command_target=command_target.copy(),
+        command=np.empty((n, 3)),
+        phase=np.empty(n),
+        support=np.empty(n, dtype=np.int64),
+        joints_commanded=np.empty((n, 12)),
+        joints_measured=np.empty((n, 12)),
+        trunk_position=np.empty((n, 3)),
+        trunk_quaternion=np.empty((n, 4)),
+        sole_position=np.empty((n, 2, 3)),
+        sole_quaternion=np.empty((n, 2, 4)),
+        contact_force=np.empty((n, 2)),
+        fallen=np.zeros(n, dtype=bool),
+        valid=np.ones(n, dtype=bool),
+        body_weight=weight,
+    )
+    targets = np.empty((n, 12))
+    _plan_targets(command_target, 0, gait, sim, rec.command, rec.phase, targets)
+    rec.valid[: sim.warmup_ticks] = False
+
+    setpoint = qpos_standing[index.servo_qpos].copy()
+    max_move = individual.dimensions.servo_speed * sim.gait_dt
+    substeps = sim.substeps
+    servo_qpos, actuators = index.servo_qpos, index.actuators
+    trunk, soles, touch = index.trunk_body, index.sole_sites, index.touch_adr
+    sole_quat = np.empty(4)
+    fall_z = sim.fall_height * standing_height
+    cos_fall, cos_stumble = math.cos(sim.fall_tilt), math.cos(sim.stumble_tilt)
+    stumbling = False
+    report_every = max(1, round(1.0 / sim.gait_dt))
+
+    for k in range(n):
+        setpoint += np.clip(targets[k] - setpoint, -max_move, max_move)
+        data.ctrl[actuators] = setpoint
+        mujoco.mj_step(model, data, nstep=substeps)
+
+        rec.joints_commanded[k] = setpoint
+        rec.joints_measured[k] = data.qpos[servo_qpos]
+        rec.trunk_position[k] = data.xpos[trunk]
+        rec.trunk_quaternion[k] = data.xquat[trunk]
+        rec.sole_position[k] = data.site_xpos[soles]
+        for leg in range(2):
+            mujoco.mju_mat2Quat(sole_quat, data.site_xmat[soles[leg]])
+            rec.sole_quaternion[k, leg] = sole_quat
+        rec.contact_force[k] = data.sensordata[touch]
+
+        cos_tilt = data.xmat[trunk, 8]  # z axis of the trunk dotted with the world's z
+        if data.xpos[trunk, 2] < fall_z or cos_tilt < cos_fall:
+            rec.falls.append(float(rec.time[k]))
+            rec.fallen[k] = True
+            stumbling = False
+            end_invalid = min(n, k + 1 + sim.warmup_ticks)
+            rec.valid[k:end_invalid] = False
+            _reset(data, model, qpos_standing)
+            setpoint[:] = qpos_standing[servo_qpos]
+            if k + 1 < n:
+                _plan_targets(command_target, k + 1, gait, sim, rec.command, rec.phase, targets)
+        elif cos_tilt < cos_stumble:
+            if not stumbling:
+                rec.stumbles.append(float(rec.time[k]))
+                stumbling = True
+        elif stumbling and cos_tilt > math.cos(0.5 * sim.stumble_tilt):
+            stumbling = False
+        if on_frame is not None and k % frame_every == 0:
+            on_frame(model, data)
+        if progress is not None and (k + 1) % report_every == 0:
+            progress(k + 1, n)
+
+    rec.support[:] = support_leg(rec.phase)
+    if progress is not None:
+        progress(n, n)
+    return rec
+
+
+def _reset(data: mujoco.MjData, model: mujoco.MjModel, qpos_standing: NDArray) -> None:
+    """Stand the robot up where it fell, facing the way it faced, at rest."""
+    x, y = data.qpos[0], data.qpos[1]
+    heading = _yaw_quat(data.qpos[3:7].copy())
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = qpos_standing
+    data.qpos[0], data.qpos[1] = x, y
+    data.qpos[3:7] = heading
+    mujoco.mj_forward(model, data)
+
+
+__all__ = ["LEGS", "SessionRecord", "SimulationConfig", "simulate_session", "standing_pose"]
