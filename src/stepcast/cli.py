@@ -1,0 +1,164 @@
+"""Command-line interface: a thin adapter over the library (``stepcast --help``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from stepcast.errors import StepcastError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit code 2
+        self.exit(EXIT_USAGE, f"stepcast: error: {message}\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return value
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"{text!r} must be a non-negative integer")
+    return int(text)
+
+
+def _command(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: need SAGITTAL,LATERAL,TURN numbers") from None
+    if len(values) != 3 or any(not -1.0 <= v <= 1.0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: need three comma-separated values, each in [-1, 1]"
+        )
+    return values  # type: ignore[return-value]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="stepcast", description=__doc__)
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="subcommand", parser_class=_Parser)
+
+    walk = sub.add_parser("walk", help="simulate a walking session of random gait commands")
+    walk.add_argument(
+        "--robot",
+        default="ariane",
+        help="ariane, conny, random:SEED or a robot .toml file (default: ariane)",
+    )
+    walk.add_argument("--minutes", type=_positive_float, default=5.0, help="session length [min]")
+    walk.add_argument("--seed", type=_seed, default=1, help="random seed of the commands")
+    walk.add_argument("--out", type=Path, required=True, help="session directory to write")
+    walk.add_argument("--gait-rate", type=_positive_float, default=100.0, help="gait loop [Hz]")
+    walk.add_argument("--physics-dt", type=_positive_float, default=0.002, help="physics step [s]")
+
+    render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
+    render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
+    render.add_argument("--out", type=Path, required=True, help="PNG (picture) or GIF (session)")
+    render.add_argument("--session", type=Path, help="animate this session directory instead")
+    render.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=None,
+        help="seconds to walk before the picture / to animate (3 / 10)",
+    )
+    render.add_argument(
+        "--command",
+        type=_command,
+        default=(0.6, 0.0, 0.0),
+        help="gait command of the picture, SAGITTAL,LATERAL,TURN (0.6,0,0)",
+    )
+    return parser
+
+
+def _progress_bar(description: str):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    return Progress(
+        TextColumn(description),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        transient=True,
+    )
+
+
+def _walk(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from stepcast.individuals import load_individual
+    from stepcast.session import walk_session
+    from stepcast.simulator import SimulationConfig
+
+    sim = SimulationConfig(physics_dt=args.physics_dt, gait_dt=1.0 / args.gait_rate)
+    individual = load_individual(args.robot)
+    if args.out.exists() and not args.out.is_dir():
+        raise StepcastError(f"--out {str(args.out)!r} exists and is not a directory")
+    console = Console(stderr=True)
+    start = time.perf_counter()
+    with _progress_bar(f"walking {individual.name}") as bar:
+        task = bar.add_task("walk", total=1)
+        summary = walk_session(
+            individual,
+            args.minutes,
+            args.seed,
+            args.out,
+            sim,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
+    wall = time.perf_counter() - start
+    console.print(
+        f"[bold]{summary.robot}[/] seed {summary.seed}: {summary.simulated_seconds:.0f} s walked, "
+        f"{summary.steps} steps, {summary.falls} falls, {summary.stumbles} stumbles, "
+        f"{summary.distance:.1f} m; {summary.simulated_seconds / wall:.0f}x real time -> {args.out}"
+    )
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from stepcast.individuals import load_individual
+    from stepcast.render import render_picture, render_session
+
+    if args.session is not None:
+        out = render_session(args.session, args.out, seconds=args.seconds or 10.0)
+    else:
+        out = render_picture(
+            load_individual(args.robot), args.out, command=args.command, seconds=args.seconds or 3.0
+        )
+    print(f"wrote {out}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 success, 2 bad input, 1 other failure)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.version:
+        from stepcast import __version__
+
+        print(__version__)
+        return 0
+    handlers = {"walk": _walk, "render": _render}
+    if args.subcommand not in handlers:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return handlers[args.subcommand](args)
+    except StepcastError as exc:
+        print(f"stepcast: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("stepcast: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,83 @@
+import json
+
+import pandas as pd
+import pytest
+
+from stepcast.cli import main
+from stepcast.session import GAIT_LOG, METADATA, TRUNK, TRUTH
+
+
+@pytest.fixture(scope="module")
+def session_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk") / "ariane-3"
+    assert (
+        main(["walk", "--robot", "ariane", "--minutes", "0.25", "--seed", "3", "--out", str(out)])
+        == 0
+    )
+    return out
+
+
+def test_walk_writes_a_complete_session(session_dir):
+    assert sorted(p.name for p in session_dir.iterdir()) == sorted(
+        [GAIT_LOG, TRUTH, TRUNK, METADATA]
+    )
+    log = pd.read_parquet(session_dir / GAIT_LOG)
+    assert len(log) == 1500
+    assert {"time", "sagittal", "lateral", "turn", "phase", "support", "valid"} <= set(log.columns)
+    assert log[["sagittal", "lateral", "turn"]].abs().max().max() <= 1.0
+    truth = pd.read_parquet(session_dir / TRUTH)
+    assert set(truth["leg"]) == {"left", "right"}
+    meta = json.loads((session_dir / METADATA).read_text())
+    assert meta["robot"]["name"] == "ariane" and meta["seed"] == 3
+    assert meta["summary"]["steps"] == len(truth)
+    assert "mujoco" in meta["versions"]
+
+
+def test_same_seed_gives_identical_files(session_dir, tmp_path):
+    again = tmp_path / "again"
+    assert (
+        main(["walk", "--robot", "ariane", "--minutes", "0.25", "--seed", "3", "--out", str(again)])
+        == 0
+    )
+    for name in (GAIT_LOG, TRUTH, TRUNK, METADATA):
+        assert (again / name).read_bytes() == (session_dir / name).read_bytes(), name
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--minutes", "-1"], "--minutes: '-1' must be a positive"),
+        (["--minutes", "nan"], "must be a positive finite"),
+        (["--robot", "bob"], "unknown robot 'bob'"),
+        (["--seed", "x"], "non-negative integer"),
+        (["--gait-rate", "300"], "whole multiple"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "never"
+    with pytest.raises(SystemExit) if argv[0] in ("--minutes", "--seed") else _no_raise():
+        code = main(["walk", *argv, "--out", str(out)])
+        assert code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_malformed_robot_file_exits_2(tmp_path, capsys):
+    robot = tmp_path / "robot.toml"
+    robot.write_text("[dimensions\nthigh_length = 0.1")
+    out = tmp_path / "never"
+    assert main(["walk", "--robot", str(robot), "--minutes", "0.1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "not valid TOML" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+class _no_raise:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
