@@ -56,6 +56,9 @@ def test_a_fall_is_detected_reset_and_the_session_goes_on():
     assert not rec.valid[first : first + 50].any()  # the reset and settle are marked invalid
     # after the reset the robot stands again
     assert rec.trunk_position[first + 20, 2] > 0.25
+    # the tilt that ended in a fall is not counted as a (recovered) stumble
+    for fall in rec.falls:
+        assert not any(fall - 1.0 < t <= fall for t in rec.stumbles)
 
 
 def test_commands_are_validated_before_simulating():

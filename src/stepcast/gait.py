@@ -53,7 +53,7 @@ class GaitConfig:
     #: Halt pose: outward leg roll of each leg at rest, added to the hip spacing [rad].
     halt_leg_roll: float = 0.014
     #: Swing leg lift: extra shortening at Pw = +1 (paper's Pw > 0 half).
-    lift_extension: float = 0.079
+    lift_extension: float = 0.09
     #: Support leg push: lengthening at Pw = -1 (the smaller, negative half of Pw).
     push_extension: float = 0.032
     #: Lateral weight shift: roll of both legs, in phase with lifting, moving the trunk over the

@@ -95,6 +95,8 @@ def build_mjcf(individual: Individual, timestep: float = 0.002) -> str:
   <size memory="2M"/>
   <visual><global offwidth="1280" offheight="960"/><quality shadowsize="2048"/></visual>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1=".55 .7 .9" rgb2=".95 .97 1"
+             width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1=".82 .84 .86" rgb2=".72 .74 .77"
              width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.05"/>
@@ -113,7 +115,8 @@ def build_mjcf(individual: Individual, timestep: float = 0.002) -> str:
           friction="{_f(friction, 0.005, 0.0001)}"/>
     <body name="trunk" pos="0 0 {standing_height:.9g}">
       <freejoint name="root"/>
-      <camera name="track" mode="trackcom" pos="0.9 -0.9 0.35" xyaxes="0.707 0.707 0 -0.12 0.12 0.985"/>
+      <camera name="track" mode="trackcom" pos="0.85 -0.7 0.2"
+              xyaxes="0.6357 0.7719 0 -0.1396 0.1150 0.9835"/>
       <inertial pos="{_f(*trunk_com)}" mass="{trunk_mass:.9g}"
                 diaginertia="{_f(*_box_inertia(trunk_mass, d.trunk_size))}"/>
       <geom name="trunk" type="box" pos="{_f(0, 0, tz / 2)}" size="{_f(tx / 2, ty / 2, tz / 2)}"

@@ -33,7 +33,7 @@ class SimulationConfig:
     gait_dt: float = 0.01  # gait loop period: 100 Hz [s]
     fall_height: float = 0.6  # fall when the pelvis is below this share of its standing height [1]
     fall_tilt: float = math.radians(45)  # fall when the trunk tilts more than this [rad]
-    stumble_tilt: float = math.radians(15)  # a stumble: tilt beyond this without a fall [rad]
+    stumble_tilt: float = math.radians(15)  # a stumble: tilt beyond this, recovered [rad]
     settle_time: float = 1.0  # standing still (g = 0) at the start and after each reset [s]
     start_time: float = 0.3  # after settling, the gait's rhythm ramps in over this time [s]
     contact_threshold: float = 0.05  # a foot is in contact above this share of body weight [1]
@@ -86,7 +86,7 @@ class SessionRecord:
     fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
     valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
     falls: list[float] = field(default_factory=list)  # fall times [s]
-    stumbles: list[float] = field(default_factory=list)  # stumble times [s]
+    stumbles: list[float] = field(default_factory=list)  # recovered stumbles: start times [s]
     body_weight: float = 0.0  # [N]
 
     @property
@@ -227,6 +227,8 @@ def simulate_session(
         if data.xpos[trunk, 2] < fall_z or cos_tilt < cos_fall:
             rec.falls.append(float(rec.time[k]))
             rec.fallen[k] = True
+            if stumbling:  # the tilt that led to the fall is not a stumble: it was not recovered
+                rec.stumbles.pop()
             stumbling = False
             end_invalid = min(n, k + 1 + sim.warmup_ticks)
             rec.valid[k:end_invalid] = False

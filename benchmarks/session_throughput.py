@@ -1,0 +1,68 @@
+"""Session throughput against raw physics: simulated seconds per wall second on one core.
+
+    python benchmarks/session_throughput.py [--robot ariane] [--seconds 60] [--repeats 5]
+
+Baseline (the limit): the same compiled model, started in the same pose, stepped by ``mj_step``
+in the same chunks of ``substeps`` with the session's own recorded servo set-points replayed, and
+nothing else: no gait, no recording, no fall checks. The session figure is ``simulate_session``
+end to end (model compile, planning, loop, recording). Medians over ``--repeats`` runs, the two
+interleaved so that machine noise hits both alike. Issue requirement: ratio >= 0.7.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import mujoco
+import numpy as np
+
+from stepcast.commands import random_commands
+from stepcast.individuals import load_individual
+from stepcast.mjcf import ModelIndex, load_model
+from stepcast.simulator import SimulationConfig, simulate_session, standing_pose
+
+
+def raw_physics(individual, setpoints: np.ndarray, sim: SimulationConfig) -> float:
+    """Wall time of stepping the model through ``setpoints`` (n_ticks, 12) with nothing else."""
+    model = load_model(individual, sim.physics_dt)
+    index = ModelIndex.of(model)
+    data = mujoco.MjData(model)
+    data.qpos[:] = standing_pose(individual, model, index)
+    mujoco.mj_forward(model, data)
+    ctrl, substeps = index.actuators, sim.substeps
+    start = time.perf_counter()
+    for row in setpoints:
+        data.ctrl[ctrl] = row
+        mujoco.mj_step(model, data, nstep=substeps)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="ariane")
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    individual = load_individual(args.robot)
+    sim = SimulationConfig()
+    commands, _ = random_commands(args.seconds, sim.gait_dt, np.random.default_rng(1))
+    session_times, raw_times = [], []
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        rec = simulate_session(individual, commands, sim)
+        session_times.append(time.perf_counter() - start)
+        raw_times.append(raw_physics(individual, rec.joints_commanded, sim))
+    session = args.seconds / statistics.median(session_times)
+    raw = args.seconds / statistics.median(raw_times)
+    print(f"robot {individual.name}, {args.seconds:g} simulated s, {args.repeats} repeats, medians")
+    print(f"raw mj_step        : {raw:8.1f} simulated s per wall s")
+    print(f"simulate_session   : {session:8.1f} simulated s per wall s")
+    print(f"ratio session / raw: {session / raw:8.3f}   (requirement >= 0.7)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Install everything stepcast needs into .venv (idempotent): Debian's OSMesa for offscreen
+# rendering, then the package with its test and development extras.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! ldconfig -p 2>/dev/null | grep -q libOSMesa; then
+    if [ "$(id -u)" = 0 ]; then
+        echo "setup: installing libosmesa6 (offscreen rendering)" >&2
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 >/dev/null
+    else
+        echo "setup: libosmesa6 is missing; run 'sudo apt-get install libosmesa6' for rendering" >&2
+    fi
+fi
+
+PYTHON=${PYTHON:-python3}
+stamp=.venv/.stepcast-installed
+want=$(sha256sum pyproject.toml | cut -d' ' -f1)
+if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+    echo "setup: creating .venv and installing stepcast[dev]" >&2
+    "$PYTHON" -m venv .venv
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e '.[dev]'
+    echo "$want" > "$stamp"
+fi
