@@ -40,7 +40,10 @@ def atomic_file(target: Path, mode: str = "wb") -> Iterator[Path]:
     """Yield a temporary path beside ``target``; it is renamed onto ``target`` on success."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    # keep the suffix last: some writers (ezc3d) append their own suffix to names without it
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent
+    )
     os.close(fd)
     tmp = Path(name)
     tmp.chmod(0o666 & ~_umask())

@@ -37,6 +37,7 @@ class SimulationConfig:
     settle_time: float = 1.0  # standing still (g = 0) at the start and after each reset [s]
     start_time: float = 0.3  # after settling, the gait's rhythm ramps in over this time [s]
     contact_threshold: float = 0.05  # a foot is in contact above this share of body weight [1]
+    capture_rate: float = 100.0  # motion-capture sampling of the marker sites [Hz]
 
     def __post_init__(self) -> None:
         if not (0 < self.physics_dt <= 0.01):
@@ -51,6 +52,16 @@ class SimulationConfig:
                 raise InvalidConfigError(f"{name}={getattr(self, name)}; valid: between 0 and 1")
         if not 0 < self.stumble_tilt < self.fall_tilt < math.pi / 2:
             raise InvalidConfigError("need 0 < stumble_tilt < fall_tilt < pi/2 [rad]")
+        frames_per_tick = self.capture_rate * self.gait_dt
+        if not 50.0 <= self.capture_rate <= 500.0 or not (
+            (_is_whole(frames_per_tick) and _is_whole(self.substeps / frames_per_tick))
+            or _is_whole(1.0 / frames_per_tick)
+        ):
+            raise InvalidConfigError(
+                f"capture_rate={self.capture_rate:g} Hz: valid are 50-500 Hz whose frame period is a "
+                f"whole number of physics steps ({self.physics_dt:g} s) and that divides or is "
+                f"divided by the gait period ({self.gait_dt:g} s); for 200 Hz use physics_dt=0.001"
+            )
         if self.settle_time < 0 or self.start_time < 0:
             raise InvalidConfigError("settle_time and start_time must not be negative [s]")
 
@@ -62,6 +73,18 @@ class SimulationConfig:
     @property
     def substeps(self) -> int:
         return round(self.gait_dt / self.physics_dt)
+
+    @property
+    def capture_schedule(self) -> tuple[int, int]:
+        """``(chunks per gait tick, gait ticks per capture frame)``; one of the two is 1."""
+        frames_per_tick = self.capture_rate * self.gait_dt
+        if frames_per_tick >= 1 - 1e-9:
+            return round(frames_per_tick), 1
+        return 1, round(1.0 / frames_per_tick)
+
+
+def _is_whole(x: float) -> bool:
+    return abs(x - round(x)) < 1e-9 and round(x) >= 1
 
 
 @dataclass
@@ -83,6 +106,8 @@ class SessionRecord:
     sole_position: NDArray[np.float64]  # (n, 2, 3) sole centres, cpg.LEGS order
     sole_quaternion: NDArray[np.float64]  # (n, 2, 4)
     contact_force: NDArray[np.float64]  # (n, 2) normal force on each sole [N]
+    markers: NDArray[np.float64]  # (n_frames, n_markers, 3) true marker site positions [m]
+    marker_time: NDArray[np.float64]  # (n_frames,) [s], frame j at (j + 1) / capture_rate
     fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
     valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
     falls: list[float] = field(default_factory=list)  # fall times [s]
@@ -176,6 +201,8 @@ def simulate_session(
     weight = float(model.body_subtreemass[index.trunk_body]) * GRAVITY
     standing_height = float(qpos_standing[2])
 
+    chunks, ticks_per_frame = sim.capture_schedule
+    n_frames = n * chunks // ticks_per_frame
     rec = SessionRecord(
         time=sim.gait_dt * np.arange(1, n + 1),
         command_target=command_target.copy(),
@@ -189,6 +216,8 @@ def simulate_session(
         sole_position=np.empty((n, 2, 3)),
         sole_quaternion=np.empty((n, 2, 4)),
         contact_force=np.empty((n, 2)),
+        markers=np.empty((n_frames, len(index.marker_sites), 3)),
+        marker_time=np.arange(1, n_frames + 1) / sim.capture_rate,
         fallen=np.zeros(n, dtype=bool),
         valid=np.ones(n, dtype=bool),
         body_weight=weight,
@@ -199,7 +228,9 @@ def simulate_session(
 
     setpoint = qpos_standing[index.servo_qpos].copy()
     max_move = individual.dimensions.servo_speed * sim.gait_dt
-    substeps = sim.substeps
+    chunk = sim.substeps // chunks
+    markers, marker_sites = rec.markers, index.marker_sites
+    frame = 0
     servo_qpos, actuators = index.servo_qpos, index.actuators
     trunk, soles, touch = index.trunk_body, index.sole_sites, index.touch_adr
     sole_quat = np.empty(4)
@@ -211,7 +242,11 @@ def simulate_session(
     for k in range(n):
         setpoint += np.clip(targets[k] - setpoint, -max_move, max_move)
         data.ctrl[actuators] = setpoint
-        mujoco.mj_step(model, data, nstep=substeps)
+        for _ in range(chunks):
+            mujoco.mj_step(model, data, nstep=chunk)
+            if (k + 1) % ticks_per_frame == 0:
+                markers[frame] = data.site_xpos[marker_sites]
+                frame += 1
 
         rec.joints_commanded[k] = setpoint
         rec.joints_measured[k] = data.qpos[servo_qpos]
