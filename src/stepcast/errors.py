@@ -21,3 +21,7 @@ class UnknownRobotError(StepcastError, LookupError):
 
 class RobotFileError(StepcastError, ValueError):
     """A robot TOML file that cannot be read or has invalid content."""
+
+
+class RecordingError(StepcastError, ValueError):
+    """A motion-capture recording that cannot be read or used."""
