@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from stepcast.cli import main
-from stepcast.session import GAIT_LOG, METADATA, TRUNK, TRUTH
+from stepcast.session import C3D, GAIT_LOG, METADATA, TRUNK, TRUTH
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +19,7 @@ def session_dir(tmp_path_factory):
 
 def test_walk_writes_a_complete_session(session_dir):
     assert sorted(p.name for p in session_dir.iterdir()) == sorted(
-        [GAIT_LOG, TRUTH, TRUNK, METADATA]
+        [GAIT_LOG, TRUTH, TRUNK, METADATA, C3D]
     )
     log = pd.read_parquet(session_dir / GAIT_LOG)
     assert len(log) == 1500
@@ -39,7 +39,7 @@ def test_same_seed_gives_identical_files(session_dir, tmp_path):
         main(["walk", "--robot", "ariane", "--minutes", "0.25", "--seed", "3", "--out", str(again)])
         == 0
     )
-    for name in (GAIT_LOG, TRUTH, TRUNK, METADATA):
+    for name in (GAIT_LOG, TRUTH, TRUNK, METADATA, C3D):
         assert (again / name).read_bytes() == (session_dir / name).read_bytes(), name
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -25,6 +26,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not value > 0 or value != value or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a non-negative finite number")
     return value
 
 
@@ -63,6 +74,34 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--out", type=Path, required=True, help="session directory to write")
     walk.add_argument("--gait-rate", type=_positive_float, default=100.0, help="gait loop [Hz]")
     walk.add_argument("--physics-dt", type=_positive_float, default=0.002, help="physics step [s]")
+    walk.add_argument(
+        "--capture-rate",
+        type=_positive_float,
+        default=100.0,
+        help="motion-capture rate [Hz] (50-500; 200 needs --physics-dt 0.001)",
+    )
+    walk.add_argument(
+        "--noise",
+        type=_non_negative_float,
+        default=0.5,
+        help="motion-capture noise, standard deviation per coordinate [mm]",
+    )
+    walk.add_argument("--no-c3d", action="store_true", help="write no motion-capture file")
+
+    steps = sub.add_parser(
+        "steps",
+        help="detect steps and footsteps in sessions or C3D recordings",
+        description="Inputs are stepcast session directories, or one C3D file with --groups.",
+    )
+    steps.add_argument("inputs", nargs="+", type=Path, help="session directories or a .c3d file")
+    steps.add_argument("--out", type=Path, required=True, help="steps table to write (.parquet)")
+    steps.add_argument("--groups", type=Path, help="group map TOML for a C3D file's labels")
+    steps.add_argument("--gait-log", type=Path, help="gait log (.csv or .parquet) for a C3D file")
+    steps.add_argument("--robot", help="robot whose gait config gives leg angles for a C3D file")
+    steps.add_argument("--threshold", type=_positive_float, help="step score threshold [m]")
+    steps.add_argument("--velocity-weight", type=_positive_float, help="tau of the score [s]")
+    steps.add_argument("--max-gap", type=_non_negative_float, help="longest gap to fill [s]")
+    steps.add_argument("--lookback", type=_positive_float, help="swing-foot lookback [s]")
 
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
@@ -98,11 +137,15 @@ def _progress_bar(description: str):
 def _walk(args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from stepcast.capture import CaptureConfig
     from stepcast.individuals import load_individual
     from stepcast.session import walk_session
     from stepcast.simulator import SimulationConfig
 
-    sim = SimulationConfig(physics_dt=args.physics_dt, gait_dt=1.0 / args.gait_rate)
+    sim = SimulationConfig(
+        physics_dt=args.physics_dt, gait_dt=1.0 / args.gait_rate, capture_rate=args.capture_rate
+    )
+    capture = None if args.no_c3d else CaptureConfig(noise=args.noise / 1000.0)
     individual = load_individual(args.robot)
     if args.out.exists() and not args.out.is_dir():
         raise StepcastError(f"--out {str(args.out)!r} exists and is not a directory")
@@ -117,6 +160,7 @@ def _walk(args: argparse.Namespace) -> int:
             args.out,
             sim,
             progress=lambda done, total: bar.update(task, completed=done, total=total),
+            capture=capture,
         )
     wall = time.perf_counter() - start
     console.print(
@@ -125,6 +169,74 @@ def _walk(args: argparse.Namespace) -> int:
         f"{summary.distance:.1f} m; {summary.simulated_seconds / wall:.0f}x real time -> {args.out}"
     )
     return 0
+
+
+def _steps(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import pandas as pd
+    from rich.console import Console
+
+    from stepcast.atomic import atomic_file
+    from stepcast.groups import GroupMap
+    from stepcast.individuals import load_individual
+    from stepcast.recording import read_c3d
+    from stepcast.session import session_steps
+    from stepcast.steps import StepDetector, extract_steps
+
+    settings = {
+        "threshold": args.threshold,
+        "velocity_weight": args.velocity_weight,
+        "max_gap": args.max_gap,
+        "lookback": args.lookback,
+    }
+    detector = dataclasses.replace(
+        StepDetector(), **{k: v for k, v in settings.items() if v is not None}
+    )
+    if args.out.suffix != ".parquet":
+        raise StepcastError(
+            f"--out {str(args.out)!r}: the steps table is Parquet; name it *.parquet"
+        )
+    files = [p for p in args.inputs if p.suffix.lower() == ".c3d"]
+    if files and (len(files) > 1 or len(args.inputs) > 1):
+        raise StepcastError("give one C3D file, or any number of session directories")
+    if not files and (args.groups or args.gait_log):
+        raise StepcastError("--groups and --gait-log go with a C3D file, not session directories")
+    tables = []
+    if files:
+        recording = read_c3d(files[0])
+        groups = (GroupMap.from_toml(args.groups) if args.groups else GroupMap.stepcast()).resolve(
+            recording
+        )
+        gait_log = _read_gait_log(args.gait_log) if args.gait_log else None
+        gait = load_individual(args.robot).gait if args.robot else None
+        table = extract_steps(recording, groups, detector, gait_log, gait)
+        table.insert(0, "session", files[0].stem)
+        table.insert(0, "robot", args.robot or "")
+        tables.append(table)
+    else:
+        for directory in args.inputs:
+            tables.append(session_steps(directory, detector))
+    steps = pd.concat(tables, ignore_index=True)
+    with atomic_file(args.out) as tmp:
+        steps.to_parquet(tmp, index=False)
+    Console(stderr=True).print(f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}")
+    return 0
+
+
+def _read_gait_log(path: Path):
+    import pandas as pd
+
+    from stepcast.errors import RecordingError
+
+    try:
+        if path.suffix.lower() == ".csv":
+            return pd.read_csv(path)
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        raise RecordingError(f"gait log {str(path)!r} does not exist") from None
+    except Exception as exc:  # pandas and pyarrow raise many kinds for unreadable files
+        raise RecordingError(f"gait log {str(path)!r} is not readable: {exc}") from None
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -150,7 +262,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(__version__)
         return 0
-    handlers = {"walk": _walk, "render": _render}
+    handlers = {"walk": _walk, "steps": _steps, "render": _render}
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
@@ -162,3 +274,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stepcast: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: one line, unless the user asks for more
+        if os.environ.get("STEPCAST_DEBUG"):
+            raise
+        print(
+            f"stepcast: internal error: {type(exc).__name__}: {exc} (set STEPCAST_DEBUG=1 for the "
+            "traceback)",
+            file=sys.stderr,
+        )
+        return 1

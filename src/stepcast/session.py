@@ -7,11 +7,13 @@ A session directory holds (columns in ``docs/files.md``):
 - ``session.truth.parquet``: ground truth, one row per foot touch-down with the sole's world pose.
 - ``session.trunk.parquet``: ground truth trunk pose at the gait rate.
 - ``session.json``: robot, seed, configurations, package versions, falls and stumbles.
+- ``session.c3d``: the virtual motion capture of the markers (``capture``), unless disabled.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,20 +24,26 @@ import numpy as np
 import pandas as pd
 
 from stepcast.atomic import atomic_directory, write_json
+from stepcast.capture import CaptureConfig, capture_markers, write_c3d
 from stepcast.commands import CommandSchedule, random_commands
 from stepcast.cpg import LEGS
-from stepcast.errors import InvalidConfigError
-from stepcast.gait import COMMAND_FIELDS
+from stepcast.errors import InvalidConfigError, RecordingError
+from stepcast.gait import COMMAND_FIELDS, GaitConfig
+from stepcast.groups import GroupMap
 from stepcast.individuals import Individual
 from stepcast.leg_interface import JOINT_NAMES
+from stepcast.recording import read_c3d
 from stepcast.simulator import SessionRecord, SimulationConfig, simulate_session
-from stepcast.truth import quat_yaw, touchdowns
+from stepcast.steps import StepDetector, extract_steps
+from stepcast.truth import match_steps, quat_yaw, touchdowns, true_footsteps
 
 GAIT_LOG = "session.gait.parquet"
 TRUTH = "session.truth.parquet"
 TRUNK = "session.trunk.parquet"
 METADATA = "session.json"
+C3D = "session.c3d"
 MAX_MINUTES = 600.0
+DEFAULT_CAPTURE = CaptureConfig()
 JOINT_COLUMNS = [f"{leg}_{joint}" for leg in LEGS for joint in JOINT_NAMES]
 
 
@@ -96,6 +104,8 @@ def truth_table(rec: SessionRecord, sim: SimulationConfig) -> pd.DataFrame:
         rec.sole_quaternion,
         rec.valid,
         threshold=sim.contact_threshold * rec.body_weight,
+        trunk_position=rec.trunk_position,
+        trunk_quaternion=rec.trunk_quaternion,
     )
 
 
@@ -118,8 +128,13 @@ def walk_session(
     sim: SimulationConfig | None = None,
     schedule: CommandSchedule | None = None,
     progress: Callable[[int, int], None] | None = None,
+    capture: CaptureConfig | None = DEFAULT_CAPTURE,
 ) -> SessionSummary:
-    """Simulate a session of random commands and write it to the directory ``out``, atomically."""
+    """Simulate a session of random commands and write it to the directory ``out``, atomically.
+
+    The seed's generator draws the commands first, then the capture's noise and occlusions.
+    ``capture=None`` writes no C3D file.
+    """
     if not (
         isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES
     ):
@@ -150,6 +165,7 @@ def walk_session(
         "seed": seed,
         "minutes": minutes,
         "simulation": dataclasses.asdict(sim),
+        "capture": dataclasses.asdict(capture) if capture is not None else None,
         "schedule": dataclasses.asdict(schedule or CommandSchedule()),
         "segments": [{"time": t, "kind": kind} for t, kind in segments],
         "falls": rec.falls,
@@ -164,4 +180,66 @@ def walk_session(
         truth.to_parquet(tmp / TRUTH, index=False)
         trunk_table(rec).to_parquet(tmp / TRUNK, index=False)
         write_json(tmp / METADATA, metadata)
+        if capture is not None:
+            captured = capture_markers(rec.markers, sim.capture_rate, rng, capture)
+            write_c3d(tmp / C3D, captured, sim.capture_rate)
     return summary
+
+
+def _gait_from_metadata(meta: dict[str, object]) -> GaitConfig:
+    return GaitConfig.from_dict(meta["robot"]["gait"])  # type: ignore[index]
+
+
+def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.DataFrame:
+    """Steps of a stepcast session directory, from its C3D and gait log, with ground truth.
+
+    Each detected step is matched to the true touch-down of the same foot within 0.1 s; its true
+    footstep fills the ``true_*`` columns (NaN where none matches).
+    """
+    directory = Path(directory)
+    for name in (C3D, GAIT_LOG, METADATA):
+        if not (directory / name).is_file():
+            raise RecordingError(f"{directory} is not a stepcast session: {name} is missing")
+    meta = json.loads((directory / METADATA).read_text(encoding="utf-8"))
+    recording = read_c3d(directory / C3D)
+    groups = GroupMap.stepcast().resolve(recording)
+    steps = extract_steps(
+        recording,
+        groups,
+        detector,
+        pd.read_parquet(directory / GAIT_LOG),
+        _gait_from_metadata(meta),
+    )
+    steps.insert(0, "session", directory.name)
+    steps.insert(0, "robot", meta["robot"]["name"])
+    if (directory / TRUTH).is_file():
+        steps = attach_truth(steps, pd.read_parquet(directory / TRUTH))
+    return steps
+
+
+TRUE_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw", "p_x", "p_y", "p_yaw")
+
+
+def attach_truth(steps: pd.DataFrame, truth: pd.DataFrame, tolerance: float = 0.1) -> pd.DataFrame:
+    """Add ``true_time`` and ``true_{q,p}_*`` of the matched true touch-down to each step."""
+    needed = ("other_x", "other_qw", "trunk_yaw")
+    if any(name not in truth.columns for name in needed):
+        raise RecordingError(
+            f"the session's {TRUTH} lacks {', '.join(n for n in needed if n not in truth.columns)}: "
+            "it was written by an older stepcast; simulate the session again"
+        )
+    true = true_footsteps(truth)
+    match = match_steps(
+        steps["time"].to_numpy(),
+        steps["leg"].to_numpy(),
+        true["time"].to_numpy(),
+        true["leg"].to_numpy(),
+        tolerance,
+    )
+    out = steps.copy()
+    found = match >= 0
+    for name in ("time", *TRUE_COLUMNS):
+        values = np.full(len(out), np.nan)
+        values[found] = true[name].to_numpy()[match[found]]
+        out[f"true_{name}"] = values
+    return out

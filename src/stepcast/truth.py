@@ -11,6 +11,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from stepcast.cpg import LEGS
+from stepcast.robot import MARKER_GROUPS, NOMINAL, RobotDimensions
+from stepcast.step_transform import relative_pose, rotate, wrap_angle
 
 
 def quat_yaw(quat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -53,6 +55,8 @@ def touchdowns(
     valid: NDArray[np.bool_],
     threshold: float,
     min_airborne: int = 3,
+    trunk_position: NDArray[np.float64] | None = None,
+    trunk_quaternion: NDArray[np.float64] | None = None,
 ) -> pd.DataFrame:
     """Table of every foot touch-down, sorted by time.
 
@@ -66,29 +70,128 @@ def touchdowns(
 
     Returns:
         Columns ``time`` [s], ``tick``, ``leg`` ("left"/"right"), ``x``, ``y``, ``z`` [m],
-        ``yaw`` [rad], ``qw``, ``qx``, ``qy``, ``qz``: the sole's world pose at touch-down.
+        ``yaw`` [rad], ``qw``, ``qx``, ``qy``, ``qz``: the landing sole's world pose at
+        touch-down; the same with prefix ``other_`` for the other sole at that tick; and, where the
+        trunk pose is given, ``trunk_x``, ``trunk_y``, ``trunk_yaw``.
     """
     rows = []
     for leg in range(2):
         ticks = touchdown_ticks(contact_force[:, leg] > threshold, valid, min_airborne)
-        p = sole_position[ticks, leg]
-        q = sole_quaternion[ticks, leg]
-        rows.append(
-            pd.DataFrame(
+        columns: dict[str, object] = {
+            "time": time[ticks],
+            "tick": ticks.astype(np.int64),
+            "leg": LEGS[leg],
+        }
+        for prefix, foot in (("", leg), ("other_", 1 - leg)):
+            p = sole_position[ticks, foot]
+            q = sole_quaternion[ticks, foot]
+            columns.update(
                 {
-                    "time": time[ticks],
-                    "tick": ticks.astype(np.int64),
-                    "leg": LEGS[leg],
-                    "x": p[:, 0],
-                    "y": p[:, 1],
-                    "z": p[:, 2],
-                    "yaw": quat_yaw(q),
-                    "qw": q[:, 0],
-                    "qx": q[:, 1],
-                    "qy": q[:, 2],
-                    "qz": q[:, 3],
+                    f"{prefix}x": p[:, 0],
+                    f"{prefix}y": p[:, 1],
+                    f"{prefix}z": p[:, 2],
+                    f"{prefix}yaw": quat_yaw(q),
+                    f"{prefix}qw": q[:, 0],
+                    f"{prefix}qx": q[:, 1],
+                    f"{prefix}qy": q[:, 2],
+                    f"{prefix}qz": q[:, 3],
                 }
             )
-        )
+        if trunk_position is not None and trunk_quaternion is not None:
+            columns["trunk_x"] = trunk_position[ticks, 0]
+            columns["trunk_y"] = trunk_position[ticks, 1]
+            columns["trunk_yaw"] = quat_yaw(trunk_quaternion[ticks])
+        rows.append(pd.DataFrame(columns))
     table = pd.concat(rows, ignore_index=True)
     return table.sort_values(["tick", "leg"], kind="stable").reset_index(drop=True)
+
+
+def quat_rotate(quat: NDArray[np.float64], vector: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotate ``vector`` (3,) by (w, x, y, z) quaternions shape (..., 4) -> (..., 3)."""
+    q = np.asarray(quat, dtype=np.float64)
+    w, u = q[..., :1], q[..., 1:]
+    v = np.broadcast_to(np.asarray(vector, dtype=np.float64), u.shape)
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def foot_centroid_offset(leg: int, dims: RobotDimensions = NOMINAL) -> NDArray[np.float64]:
+    """Foot marker group's centroid relative to the sole centre, in the foot's frame [m]."""
+    group = "left_foot" if LEGS[leg] == "left" else "right_foot"
+    markers = np.asarray(MARKER_GROUPS[group][2]).mean(axis=0)
+    return markers - np.array([dims.foot_forward, 0.0, -dims.ankle_height])
+
+
+def true_footsteps(truth: pd.DataFrame, dims: RobotDimensions = NOMINAL) -> pd.DataFrame:
+    """The true footstep of every touch-down, measured like ``steps.footsteps`` measures it.
+
+    The reference point of each foot is its marker group's centroid, placed from the simulator's
+    true sole pose; headings are the true foot and trunk yaws.
+
+    Returns:
+        Columns ``time``, ``tick``, ``leg``, ``q_sagittal``, ``q_lateral``, ``q_yaw`` (trunk
+        frame) and ``p_x``, ``p_y``, ``p_yaw`` (the swing foot in the support foot's frame, exact).
+    """
+    legs = np.where(truth["leg"].to_numpy() == "left", 0, 1)
+    centroids = []
+    for prefix, leg in (("", legs), ("other_", 1 - legs)):
+        sole = truth[[f"{prefix}x", f"{prefix}y", f"{prefix}z"]].to_numpy()
+        quat = truth[[f"{prefix}qw", f"{prefix}qx", f"{prefix}qy", f"{prefix}qz"]].to_numpy()
+        offsets = np.stack([foot_centroid_offset(0, dims), foot_centroid_offset(1, dims)])[leg]
+        centroids.append(
+            sole + np.stack([quat_rotate(quat[i], offsets[i]) for i in range(len(quat))])
+            if len(quat)
+            else np.zeros((0, 3))
+        )
+    swing, support = centroids
+    trunk_yaw = truth["trunk_yaw"].to_numpy()
+    q_xy = rotate(swing[:, :2] - support[:, :2], -trunk_yaw)
+    p = relative_pose(
+        support[:, :2], truth["other_yaw"].to_numpy(), swing[:, :2], truth["yaw"].to_numpy()
+    )
+    return pd.DataFrame(
+        {
+            "time": truth["time"].to_numpy(),
+            "tick": truth["tick"].to_numpy(),
+            "leg": truth["leg"].to_numpy(),
+            "q_sagittal": q_xy[:, 0],
+            "q_lateral": q_xy[:, 1],
+            "q_yaw": wrap_angle(truth["yaw"].to_numpy() - trunk_yaw),
+            "p_x": p[:, 0],
+            "p_y": p[:, 1],
+            "p_yaw": p[:, 2],
+        }
+    )
+
+
+def match_steps(
+    detected_time: NDArray[np.float64],
+    detected_leg: NDArray[np.object_],
+    true_time: NDArray[np.float64],
+    true_leg: NDArray[np.object_],
+    tolerance: float,
+) -> NDArray[np.int64]:
+    """Pair each detected step with a true touch-down of the same leg within ``tolerance`` [s].
+
+    Greedy by time difference, one-to-one. Returns, per detected step, the index of its true
+    touch-down or -1.
+    """
+    detected_time = np.asarray(detected_time, dtype=np.float64)
+    true_time = np.asarray(true_time, dtype=np.float64)
+    match = np.full(len(detected_time), -1, dtype=np.int64)
+    if not len(detected_time) or not len(true_time):
+        return match
+    order = np.argsort(true_time)
+    candidates = []
+    for i, (t, leg) in enumerate(zip(detected_time, detected_leg, strict=True)):
+        lo = np.searchsorted(true_time[order], t - tolerance)
+        hi = np.searchsorted(true_time[order], t + tolerance, side="right")
+        for j in order[lo:hi]:
+            if true_leg[j] == leg:
+                candidates.append((abs(true_time[j] - t), i, j))
+    taken: set[int] = set()
+    for _, i, j in sorted(candidates):
+        if match[i] < 0 and j not in taken:
+            match[i] = j
+            taken.add(j)
+    return match

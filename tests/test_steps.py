@@ -1,0 +1,156 @@
+"""Step detection and footsteps: known signals, the simulator's ground truth, a real recording."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stepcast.cli import main
+from stepcast.cpg import LEFT, RIGHT
+from stepcast.groups import GroupMap
+from stepcast.individuals import ariane
+from stepcast.recording import Recording, read_c3d
+from stepcast.session import TRUTH, session_steps, walk_session
+from stepcast.steps import StepDetector, detect_steps, extract_steps, trajectories
+
+HUMAN = "../shared/data/c3d-human-walk/overground_walk.c3d"
+HUMAN_DETECTOR = StepDetector(threshold=0.05, velocity_weight=0.05, lookback=0.2)
+
+
+def synthetic_walk(n_steps: int = 12, rate: float = 100.0, period: int = 30):
+    """Markers of a robot stepping forward: feet alternate, each lands at a known frame."""
+    layout = {
+        name: np.asarray(pos)
+        for name, (_, _, pos) in __import__(
+            "stepcast.robot", fromlist=["MARKER_GROUPS"]
+        ).MARKER_GROUPS.items()
+    }
+    n = (n_steps + 2) * period
+    feet = np.zeros((n, 2, 3))
+    feet[:, 0, 1], feet[:, 1, 1] = 0.06, -0.06
+    landings = []
+    for k in range(n_steps):
+        leg = LEFT if k % 2 == 0 else RIGHT
+        start, land = period * (k + 1), period * (k + 2)
+        s = np.linspace(0, 1, land - start, endpoint=False)
+        x0 = feet[start - 1, leg, 0]
+        feet[start:land, leg, 0] = x0 + 0.1 * (1 - np.cos(np.pi * s)) / 2
+        feet[start:land, leg, 2] = 0.03 * np.sin(np.pi * s)
+        feet[land:, leg, 0] = x0 + 0.1
+        landings.append((land, leg))
+    points = np.zeros((n, 13, 3))
+    hip_x = feet[:, :, 0].mean(axis=1)
+    points[:, 0:4] = np.stack([hip_x, 0 * hip_x, 0.5 + 0 * hip_x], -1)[:, None] + layout["head"]
+    points[:, 4:7] = np.stack([hip_x, 0 * hip_x, 0.3 + 0 * hip_x], -1)[:, None] + layout["hip"]
+    points[:, 7:10] = feet[:, 0][:, None] + layout["left_foot"]
+    points[:, 10:13] = feet[:, 1][:, None] + layout["right_foot"]
+    from stepcast.robot import marker_labels
+
+    rec = Recording(tuple(marker_labels()), rate, 2, points, "mm", source="synthetic")
+    return rec, landings
+
+
+def test_detects_every_known_landing_at_its_frame():
+    rec, landings = synthetic_walk()
+    traj = trajectories(rec, GroupMap.stepcast().resolve(rec), StepDetector())
+    frames, legs = detect_steps(traj, rec.rate, StepDetector())
+    assert list(legs) == [leg for _, leg in landings]
+    # within half the 5-frame smoothing window: a landing followed by standing still ends up to
+    # two frames late, since the window still holds the landing motion until then
+    np.testing.assert_allclose(frames, [f for f, _ in landings], atol=2)
+
+
+def test_footsteps_of_the_known_walk():
+    """A step-to walk: the left foot leads by 0.1 m, the right joins it; hips 0.12 m apart."""
+    from stepcast.robot import MARKER_GROUPS
+
+    rec, _ = synthetic_walk()
+    steps = extract_steps(rec, GroupMap.stepcast().resolve(rec))
+    left = (steps["leg"] == "left").to_numpy()
+    # 1 mm: the smoothing window at the step frame already sees the next swing begin
+    np.testing.assert_allclose(steps["q_sagittal"][left], 0.1, atol=1e-3)
+    np.testing.assert_allclose(steps["q_sagittal"][~left], 0.0, atol=1e-3)
+    # the reference point is each foot group's centroid, off the foot's centre line
+    offset = np.mean(np.asarray(MARKER_GROUPS["left_foot"][2])[:, 1]) - np.mean(
+        np.asarray(MARKER_GROUPS["right_foot"][2])[:, 1]
+    )
+    np.testing.assert_allclose(steps["q_lateral"][left], 0.12 + offset, atol=1e-6)
+    np.testing.assert_allclose(steps["q_lateral"][~left], -(0.12 + offset), atol=1e-6)
+    np.testing.assert_allclose(steps["q_yaw"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(steps["trunk_heading"], 0.0, atol=1e-9)
+
+
+def test_no_step_across_invalid_frames():
+    rec, landings = synthetic_walk()
+    points = rec.points.copy()
+    land, _ = landings[4]
+    points[land - 20 : land + 5, 7] = np.nan  # 25 frames: longer than the 10 frames filled
+    broken = Recording(rec.labels, rec.rate, rec.first_frame, points, rec.units, source="synthetic")
+    frames, _ = detect_steps(
+        trajectories(broken, GroupMap.stepcast().resolve(broken), StepDetector()),
+        100.0,
+        StepDetector(),
+    )
+    assert not np.any(np.abs(frames - land) <= 3)
+    assert len(frames) == len(landings) - 1
+
+
+@pytest.fixture(scope="module")
+def ariane_session(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mocap") / "ariane-7"
+    walk_session(ariane(), minutes=1.0, seed=7, out=out)
+    return out
+
+
+def test_detection_against_ground_truth(ariane_session):
+    """Issue targets at default noise: precision and recall >= 98 %, median timing <= 1 frame,
+    footstep position error median <= 3 mm, yaw error median <= 1 degree."""
+    steps = session_steps(ariane_session)
+    truth = pd.read_parquet(ariane_session / TRUTH)
+    matched = steps["true_time"].notna()
+    assert matched.mean() >= 0.98  # precision
+    # recall over the touch-downs the capture could see (long occlusions hide some)
+    rec = read_c3d(ariane_session / "session.c3d")
+    traj = trajectories(rec, GroupMap.stepcast().resolve(rec), StepDetector())
+    seen = [
+        np.isfinite(traj.score[max(0, rec.frame_of(t) - 15) : rec.frame_of(t) + 6]).all()
+        for t in truth.time
+    ]
+    assert matched.sum() / np.sum(seen) >= 0.98
+    timing = np.abs(steps["time"] - steps["true_time"])[matched] * rec.rate
+    assert np.median(timing) <= 1.0
+    position = np.hypot(
+        steps.q_sagittal - steps.true_q_sagittal, steps.q_lateral - steps.true_q_lateral
+    )
+    assert np.median(position[matched]) <= 0.003
+    yaw = np.abs(np.angle(np.exp(1j * (steps.q_yaw - steps.true_q_yaw))))
+    assert np.degrees(np.median(yaw[matched])) <= 1.0
+    # the stepping foot is the one the gait swung: support after the step is that foot, mostly
+    assert {"sagittal", "phase", "swing_leg_pitch"} <= set(steps.columns)
+
+
+def test_steps_cli_on_sessions(ariane_session, tmp_path):
+    out = tmp_path / "steps.parquet"
+    assert main(["steps", str(ariane_session), "--out", str(out)]) == 0
+    steps = pd.read_parquet(out)
+    assert set(steps["robot"]) == {"ariane"} and len(steps) > 150
+
+
+def test_real_recording_heading_and_foot_strikes():
+    rec = read_c3d(HUMAN)
+    groups = GroupMap.from_toml("docs/examples/plugingait.toml").resolve(rec)
+    traj = trajectories(rec, groups, HUMAN_DETECTOR)
+    # walking along +X: the pelvis heads along x
+    assert abs(np.degrees(np.nanmedian(traj.trunk_yaw))) < 5.0
+    steps = extract_steps(rec, groups, HUMAN_DETECTOR)
+    frames = steps["frame"].to_numpy() - rec.first_frame
+    strikes = [
+        (e.context.lower(), rec.frame_of(e.time)) for e in rec.events if e.label == "Foot Strike"
+    ]
+    hits = [
+        any(
+            abs(f - frame) <= 5 and leg == side for f, leg in zip(frames, steps["leg"], strict=True)
+        )
+        for side, frame in strikes
+    ]
+    assert np.mean(hits) >= 0.8
+    assert (steps["q_sagittal"] > 0.3).all()  # a person's step is half a metre forward
