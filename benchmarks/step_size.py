@@ -56,7 +56,7 @@ def main() -> None:
             f"{np.degrees(yaw[-1] - yaw[start]) / steps:+.1f}",
             str(len(rec.falls)),
         )
-    Console().print(table)
+    Console(width=200).print(table)
 
 
 if __name__ == "__main__":

@@ -48,3 +48,15 @@ def test_capture_config_is_checked():
         CaptureConfig(noise=0.5)
     with pytest.raises(InvalidConfigError, match="occlusion_min"):
         CaptureConfig(occlusion_min=0.2, occlusion_max=0.1)
+
+
+def test_recordings_past_frame_65535_read_whole(tmp_path):
+    """The C3D header counts frames in 16 bits; TRIAL:ACTUAL_*_FIELD carries the true span."""
+    n = 70_000
+    markers = np.zeros((n, 13, 3))
+    markers[:, 0, 0] = np.arange(n) * 1e-5  # [m], a ramp to check every frame's place
+    markers[66_000:66_010, 1] = np.nan
+    rec = read_c3d(write_c3d(tmp_path / "long.c3d", markers, rate=200.0))
+    assert rec.n_frames == n
+    np.testing.assert_allclose(rec.points[:, 0, 0], markers[:, 0, 0], atol=1e-7)
+    assert np.isnan(rec.points[66_000:66_010, 1]).all() and not np.isnan(rec.points[:, 2]).any()

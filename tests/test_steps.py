@@ -9,7 +9,7 @@ from stepcast.cpg import LEFT, RIGHT
 from stepcast.groups import GroupMap
 from stepcast.individuals import ariane
 from stepcast.recording import Recording, read_c3d
-from stepcast.session import TRUTH, session_steps, walk_session
+from stepcast.session import detection_report, session_steps, walk_session
 from stepcast.steps import StepDetector, detect_steps, extract_steps, trajectories
 
 HUMAN = "../shared/data/c3d-human-walk/overground_walk.c3d"
@@ -104,28 +104,15 @@ def ariane_session(tmp_path_factory):
 def test_detection_against_ground_truth(ariane_session):
     """Issue targets at default noise: precision and recall >= 98 %, median timing <= 1 frame,
     footstep position error median <= 3 mm, yaw error median <= 1 degree."""
+    report = detection_report(ariane_session)
+    assert report["precision"] >= 0.98
+    assert report["recall_observable"] >= 0.98  # long occlusions hide the rest
+    assert report["recall"] >= 0.85
+    assert report["timing_median_frames"] <= 1.0
+    assert report["position_median"] <= 0.003
+    assert np.degrees(report["yaw_median"]) <= 1.0
     steps = session_steps(ariane_session)
-    truth = pd.read_parquet(ariane_session / TRUTH)
-    matched = steps["true_time"].notna()
-    assert matched.mean() >= 0.98  # precision
-    # recall over the touch-downs the capture could see (long occlusions hide some)
-    rec = read_c3d(ariane_session / "session.c3d")
-    traj = trajectories(rec, GroupMap.stepcast().resolve(rec), StepDetector())
-    seen = [
-        np.isfinite(traj.score[max(0, rec.frame_of(t) - 15) : rec.frame_of(t) + 6]).all()
-        for t in truth.time
-    ]
-    assert matched.sum() / np.sum(seen) >= 0.98
-    timing = np.abs(steps["time"] - steps["true_time"])[matched] * rec.rate
-    assert np.median(timing) <= 1.0
-    position = np.hypot(
-        steps.q_sagittal - steps.true_q_sagittal, steps.q_lateral - steps.true_q_lateral
-    )
-    assert np.median(position[matched]) <= 0.003
-    yaw = np.abs(np.angle(np.exp(1j * (steps.q_yaw - steps.true_q_yaw))))
-    assert np.degrees(np.median(yaw[matched])) <= 1.0
-    # the stepping foot is the one the gait swung: support after the step is that foot, mostly
-    assert {"sagittal", "phase", "swing_leg_pitch"} <= set(steps.columns)
+    assert {"sagittal", "phase", "swing_leg_pitch", "true_q_sagittal"} <= set(steps.columns)
 
 
 def test_steps_cli_on_sessions(ariane_session, tmp_path):

@@ -118,6 +118,11 @@ def write_c3d(
     points[:3] = np.transpose(markers, (2, 1, 0)) * 1000.0
     c3d["data"]["points"] = points
     c3d["header"]["points"]["first_frame"] = first_frame - 1  # ezc3d's header counts from 0
+    # The header counts frames in 16 bits; like Vicon, say the true span in TRIAL (low and high
+    # 16-bit words), which readers need past frame 65535.
+    last_frame = first_frame + n_frames - 1
+    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
+    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [last_frame & 0xFFFF, last_frame >> 16])
     with atomic_file(Path(path)) as tmp:
         c3d.write(str(tmp))
     return Path(path)

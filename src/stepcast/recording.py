@@ -198,6 +198,9 @@ def _parse(path: str) -> dict[str, object]:
             for i, t in enumerate(seconds.tolist())
         ]
     points = np.asarray(c3d["data"]["points"][:3], dtype=np.float32)  # (3, n_labels, n_frames)
+    frames = _trial_frames(parameters)
+    if frames is not None and frames > points.shape[2] and labels:
+        points = _read_long_points(path, len(labels), frames)
     return {
         "labels": labels,
         "rate": float(np.atleast_1d(point["RATE"]["value"])[0]) if "RATE" in point else 0.0,
@@ -207,6 +210,50 @@ def _parse(path: str) -> dict[str, object]:
         "computed": sorted(computed),
         "events": events,
     }
+
+
+def _trial_frames(parameters: dict) -> int | None:
+    """Frame count from TRIAL:ACTUAL_START/END_FIELD (two 16-bit words each), if present."""
+    trial = parameters.get("TRIAL", {})
+    try:
+        start, end = (
+            np.asarray(trial[key]["value"], dtype=np.int64).ravel()
+            for key in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD")
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+    if len(start) < 2 or len(end) < 2:
+        return None
+    first = int(start[0] & 0xFFFF) + 65536 * int(start[1])
+    last = int(end[0] & 0xFFFF) + 65536 * int(end[1])
+    return last - first + 1 if last >= first else None
+
+
+def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float32]:
+    """Point data of a file longer than the 16-bit header can count (ezc3d stops at 65535).
+
+    Reads the float-format data section directly; a negative residual marks a missing sample.
+    """
+    with open(path, "rb") as f:
+        header = f.read(512)
+        f.seek((header[0] - 1) * 512 + 3)
+        processor = f.read(1)[0]
+    endian = ">" if processor == 86 else "<"
+    (n_analog,) = struct.unpack(endian + "H", header[4:6])
+    (scale,) = struct.unpack(endian + "f", header[12:16])
+    (data_start,) = struct.unpack(endian + "H", header[16:18])
+    if scale >= 0 or processor == 85:
+        raise ValueError("integer or DEC-format C3D files past frame 65535 are not supported")
+    words = 4 * n_points + n_analog
+    data = np.fromfile(
+        path, dtype=endian + "f4", offset=(data_start - 1) * 512, count=frames * words
+    )
+    if data.size < frames * words:
+        raise ValueError(f"TRIAL announces {frames} frames but the data section holds fewer")
+    block = data.reshape(frames, words)[:, : 4 * n_points].reshape(frames, n_points, 4)
+    xyz = block[:, :, :3].copy()
+    xyz[block[:, :, 3] < 0] = np.nan
+    return np.ascontiguousarray(np.transpose(xyz, (2, 1, 0)))
 
 
 def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child process

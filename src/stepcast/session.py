@@ -34,7 +34,8 @@ from stepcast.individuals import Individual
 from stepcast.leg_interface import JOINT_NAMES
 from stepcast.recording import read_c3d
 from stepcast.simulator import SessionRecord, SimulationConfig, simulate_session
-from stepcast.steps import StepDetector, extract_steps
+from stepcast.step_transform import wrap_angle
+from stepcast.steps import StepDetector, extract_steps, trajectories
 from stepcast.truth import match_steps, quat_yaw, touchdowns, true_footsteps
 
 GAIT_LOG = "session.gait.parquet"
@@ -243,3 +244,43 @@ def attach_truth(steps: pd.DataFrame, truth: pd.DataFrame, tolerance: float = 0.
         values[found] = true[name].to_numpy()[match[found]]
         out[f"true_{name}"] = values
     return out
+
+
+def detection_report(directory: Path, detector: StepDetector | None = None) -> dict[str, float]:
+    """Step detection and footsteps of a session measured against its ground truth.
+
+    Recall is given twice: over every valid true touch-down, and over those the capture could
+    see (hip and both feet tracked from ``lookback`` before to 5 frames after the touch-down; long
+    occlusions hide the others). Errors are over matched steps: timing in capture frames,
+    footstep position (q, trunk frame) in [m], footstep yaw (q) in [rad].
+    """
+    detector = detector or StepDetector()
+    directory = Path(directory)
+    steps = session_steps(directory, detector)
+    truth = pd.read_parquet(directory / TRUTH)
+    recording = read_c3d(directory / C3D)
+    traj = trajectories(recording, GroupMap.stepcast().resolve(recording), detector)
+    lookback = round(detector.lookback * recording.rate)
+    frames = np.array([recording.frame_of(t) for t in truth["time"]], dtype=np.int64)
+    seen = np.array(
+        [np.isfinite(traj.score[max(0, f - lookback) : f + 6]).all() for f in frames], dtype=bool
+    )
+    matched = steps["true_time"].notna().to_numpy()
+    timing = np.abs(steps["time"] - steps["true_time"]).to_numpy()[matched] * recording.rate
+    position = np.hypot(
+        steps["q_sagittal"] - steps["true_q_sagittal"], steps["q_lateral"] - steps["true_q_lateral"]
+    ).to_numpy()[matched]
+    yaw = np.abs(wrap_angle(steps["q_yaw"] - steps["true_q_yaw"]))[matched]
+    return {
+        "detected": len(steps),
+        "true": len(truth),
+        "observable": int(seen.sum()),
+        "precision": float(matched.mean()) if len(steps) else float("nan"),
+        "recall": float(matched.sum() / len(truth)) if len(truth) else float("nan"),
+        "recall_observable": float(matched.sum() / seen.sum()) if seen.any() else float("nan"),
+        "timing_median_frames": float(np.median(timing)),
+        "position_median": float(np.median(position)),
+        "position_p95": float(np.percentile(position, 95)),
+        "yaw_median": float(np.median(yaw)),
+        "yaw_p95": float(np.percentile(yaw, 95)),
+    }
