@@ -15,18 +15,16 @@ from stepcast.groups import GroupMap
 from stepcast.recording import read_c3d
 from stepcast.steps import extract_steps, pair_with_gait_log
 
-HUMAN = "../shared/data/c3d-human-walk/overground_walk.c3d"
-
 
 @pytest.fixture
 def good_c3d(tmp_path, rng):
     return write_c3d(tmp_path / "good.c3d", rng.uniform(-1, 1, (400, 13, 3)), rate=100.0)
 
 
-def test_reads_a_real_vicon_file_without_modifying_it():
-    before = open(HUMAN, "rb").read()
-    rec = read_c3d(HUMAN)
-    assert open(HUMAN, "rb").read() == before
+def test_reads_a_real_vicon_file_without_modifying_it(human_c3d):
+    before = human_c3d.read_bytes()
+    rec = read_c3d(human_c3d)
+    assert human_c3d.read_bytes() == before
     assert (
         rec.rate == 100.0 and rec.first_frame == 249 and rec.n_frames == 337 and rec.units == "mm"
     )

@@ -1,5 +1,7 @@
 """Step detection and footsteps: known signals, the simulator's ground truth, a real recording."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,7 +14,7 @@ from stepcast.recording import Recording, read_c3d
 from stepcast.session import detection_report, session_steps, walk_session
 from stepcast.steps import StepDetector, detect_steps, extract_steps, trajectories
 
-HUMAN = "../shared/data/c3d-human-walk/overground_walk.c3d"
+ROOT = Path(__file__).resolve().parents[1]
 HUMAN_DETECTOR = StepDetector(threshold=0.05, velocity_weight=0.05, lookback=0.2)
 
 
@@ -122,9 +124,9 @@ def test_steps_cli_on_sessions(ariane_session, tmp_path):
     assert set(steps["robot"]) == {"ariane"} and len(steps) > 150
 
 
-def test_real_recording_heading_and_foot_strikes():
-    rec = read_c3d(HUMAN)
-    groups = GroupMap.from_toml("docs/examples/plugingait.toml").resolve(rec)
+def test_real_recording_heading_and_foot_strikes(human_c3d):
+    rec = read_c3d(human_c3d)
+    groups = GroupMap.from_toml(ROOT / "docs" / "examples" / "plugingait.toml").resolve(rec)
     traj = trajectories(rec, groups, HUMAN_DETECTOR)
     # walking along +X: the pelvis heads along x
     assert abs(np.degrees(np.nanmedian(traj.trunk_yaw))) < 5.0
