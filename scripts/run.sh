@@ -1,10 +1,7 @@
 #!/usr/bin/env bash
-# The main job on the built-in robots: five-minute walking sessions of ariane and conny, captured,
-# and their steps and footsteps.
+# The main job on the built-in robots: simulate and capture ariane and conny, extract their
+# footsteps, fit the predictors and run the paper's experiments -> results/report.html
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-for robot in ariane conny; do
-    .venv/bin/stepcast walk --robot "$robot" --minutes 5 --seed 1 --out "sessions/$robot-1" "$@"
-done
-.venv/bin/stepcast steps sessions/ariane-1 sessions/conny-1 --out sessions/steps.parquet
+.venv/bin/stepcast reproduce --out results "$@"

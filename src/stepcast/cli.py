@@ -9,6 +9,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from stepcast.errors import StepcastError
 
 EXIT_USAGE = 2
@@ -102,6 +104,37 @@ def build_parser() -> argparse.ArgumentParser:
     steps.add_argument("--velocity-weight", type=_positive_float, help="tau of the score [s]")
     steps.add_argument("--max-gap", type=_non_negative_float, help="longest gap to fill [s]")
     steps.add_argument("--lookback", type=_positive_float, help="swing-foot lookback [s]")
+
+    fit = sub.add_parser("fit", help="fit the learned footstep predictor to a steps table")
+    fit.add_argument("steps", type=Path, help="steps table (.parquet) from 'stepcast steps'")
+    fit.add_argument("--out", type=Path, required=True, help="model file to write (.json)")
+    fit.add_argument(
+        "--robot",
+        help="robot (name or .toml) whose gait config c the model is for; "
+        "default: the steps table's robot",
+    )
+    fit.add_argument(
+        "--feature",
+        choices=("swing", "difference"),
+        default="swing",
+        help="leg angle of each line: the stepping leg's, or stepping minus support",
+    )
+
+    predict = sub.add_parser("predict", help="print the next footstep for a command")
+    predict.add_argument("--model", type=Path, required=True, help="model file from 'stepcast fit'")
+    predict.add_argument(
+        "--command", type=_command, required=True, help="SAGITTAL,LATERAL,TURN in [-1, 1]"
+    )
+    predict.add_argument(
+        "--leg", choices=("left", "right"), required=True, help="the leg that steps"
+    )
+    predict.add_argument("--robot", help="check the model against this robot's configuration c")
+
+    reproduce = sub.add_parser("reproduce", help="the paper's experiments on both robots -> report")
+    reproduce.add_argument("--out", type=Path, required=True, help="results directory to write")
+    reproduce.add_argument("--quick", action="store_true", help="a small version, under a minute")
+    reproduce.add_argument("--seed", type=_seed, default=1)
+    reproduce.add_argument("--minutes", type=_positive_float, help="walking per robot [min] (5)")
 
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
@@ -239,6 +272,107 @@ def _read_gait_log(path: Path):
         raise RecordingError(f"gait log {str(path)!r} is not readable: {exc}") from None
 
 
+def _fit(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from stepcast.experiments import arrays, cross_validate, summary, usable_steps
+    from stepcast.individuals import load_individual
+    from stepcast.predictors import LearnedPredictor, LinearFootstepModel, save_model
+    from stepcast.recording import RecordingError
+
+    try:
+        table = pd.read_parquet(args.steps)
+    except FileNotFoundError:
+        raise RecordingError(f"steps table {str(args.steps)!r} does not exist") from None
+    except Exception as exc:  # pyarrow raises many kinds for unreadable files
+        raise RecordingError(
+            f"steps table {str(args.steps)!r} is not readable Parquet: {exc}"
+        ) from None
+    steps = usable_steps(table)
+    robots = sorted(steps["robot"].astype(str).unique())
+    if args.robot is None and len(robots) != 1:
+        raise StepcastError(
+            f"the steps come from {len(robots)} robots ({', '.join(robots) or 'none named'}); "
+            "name the one whose configuration c the model is for with --robot"
+        )
+    individual = load_individual(args.robot or robots[0])
+    if args.robot is None or individual.name in robots:
+        steps = steps[steps["robot"] == individual.name] if individual.name in robots else steps
+    g, leg, q, _ = arrays(steps)
+    learned = LearnedPredictor(individual.gait, LinearFootstepModel(args.feature)).fit(g, leg, q)
+    provenance = {
+        "robot": individual.name,
+        "steps": len(steps),
+        "source": str(args.steps),
+        "sessions": sorted(steps["session"].astype(str).unique()),
+    }
+    if len(steps) >= 8:
+        provenance["cv_blocks"] = summary(
+            cross_validate(steps, individual.gait, 4, "blocks", np.random.default_rng(0))["learned"]
+        )
+    save_model(args.out, learned, provenance)
+    m = learned.model
+    print(
+        f"fitted on {len(steps)} steps of {individual.name}: "
+        + ", ".join(
+            f"{a} = {m.coef_[i]:.4g} x + {m.intercept_[i]:.4g} (sigma {m.residual_std_[i]:.3g})"
+            for i, a in enumerate(("sagittal", "lateral", "yaw"))
+        )
+        + f" -> {args.out}"
+    )
+    return 0
+
+
+def _predict(args: argparse.Namespace) -> int:
+    from stepcast.individuals import load_individual
+    from stepcast.predictors import load_model
+
+    gait = load_individual(args.robot).gait if args.robot else None
+    predictor = load_model(args.model, gait)
+    q = predictor.predict(np.array([args.command]), np.array([args.leg]))[0]
+    p = predictor.footsteps(np.array([args.command]), np.array([args.leg]))[0]
+    print(
+        f"{args.leg} foot lands at x = {100 * p[0]:+.2f} cm, y = {100 * p[1]:+.2f} cm, "
+        f"yaw = {np.degrees(p[2]):+.2f} deg in the support foot's frame "
+        f"(trunk frame: sagittal {100 * q[0]:+.2f} cm, lateral {100 * q[1]:+.2f} cm, "
+        f"yaw {np.degrees(q[2]):+.2f} deg)"
+    )
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from stepcast.reproduce import ReproduceConfig, reproduce
+
+    config = ReproduceConfig.quick(args.seed) if args.quick else ReproduceConfig(seed=args.seed)
+    if args.minutes is not None:
+        config = dataclasses.replace(config, minutes=args.minutes)
+    console = Console(stderr=True)
+    start = time.perf_counter()
+    with Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
+    ) as bar:
+        tasks: dict[str, object] = {}
+
+        def report(stage: str, state: str) -> None:
+            if state == "start":
+                tasks[stage] = bar.add_task(stage, total=1)
+            else:
+                bar.update(tasks[stage], completed=1, description=f"{stage} [green]done")
+
+        metrics = reproduce(args.out, config, report)
+    rows = [r for r in metrics["table"] if r["folds"] in ("random", "transfer")]
+    for row in rows:
+        k, lr = row["kinematic"]["position_mean_cm"], row["learned"]["position_mean_cm"]
+        console.print(f"{row['data']:<50} kinematic {k:5.2f} cm   learned {lr:5.2f} cm")
+    console.print(f"report: {args.out / 'report.html'} ({time.perf_counter() - start:.0f} s)")
+    return 0
+
+
 def _render(args: argparse.Namespace) -> int:
     from stepcast.individuals import load_individual
     from stepcast.render import render_picture, render_session
@@ -262,7 +396,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(__version__)
         return 0
-    handlers = {"walk": _walk, "steps": _steps, "render": _render}
+    handlers = {
+        "walk": _walk,
+        "steps": _steps,
+        "fit": _fit,
+        "predict": _predict,
+        "reproduce": _reproduce,
+        "render": _render,
+    }
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)
         return EXIT_USAGE

@@ -146,16 +146,23 @@ def ariane() -> Individual:
 
 
 def conny() -> Individual:
-    """The paper's second robot: worn gears, weaker servos, a heavy and offset top. Stumbles."""
-    return _individual_from_seed(
-        "conny",
-        seed=1988,
-        severity=1.4,
-        servo_gain_scale=(0.9,) * N_JOINTS,
-        trunk_mass_scale=1.1,
+    """The paper's second robot: worn gears, weaker servos, a heavy and offset top, worn hip-roll
+    bearings that let both legs sag 1 degree inward, and a left shank 3 mm short. Stumbles."""
+    base = Imperfections.sample(np.random.default_rng(1988), 1.2)
+    offsets = np.array(base.joint_offset)
+    sag = np.deg2rad(1.0)
+    offsets[1] -= sag  # left hip roll: inward is -
+    offsets[7] += sag  # right hip roll: inward is +
+    imperfections = dataclasses.replace(
+        base,
+        joint_offset=tuple(offsets),
+        shank_length_delta=(base.shank_length_delta[0] - 0.003, base.shank_length_delta[1]),
+        servo_gain_scale=(0.95,) * N_JOINTS,
+        trunk_mass_scale=1.05,
         trunk_com_offset=(0.006, -0.004, 0.01),
         foot_friction=0.8,
     )
+    return Individual(name="conny", imperfections=imperfections)
 
 
 BUILT_IN = {"ariane": ariane, "conny": conny}

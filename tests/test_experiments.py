@@ -1,0 +1,135 @@
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stepcast.cli import main
+from stepcast.errors import StepcastError
+from stepcast.experiments import cross_validate, folds, residual_correlations, usable_steps
+from stepcast.gait import GaitConfig
+from stepcast.predictors import KinematicPredictor
+from stepcast.reproduce import ReproduceConfig, reproduce
+
+
+def synthetic_steps(rng, n=400, robot="ariane"):
+    g = rng.uniform(-1, 1, (n, 3))
+    leg = np.where(rng.integers(0, 2, n) == 0, "left", "right")
+    q = KinematicPredictor(GaitConfig()).predict(g, leg) + rng.normal(0, 0.002, (n, 3))
+    return pd.DataFrame(
+        {
+            "robot": robot,
+            "session": f"{robot}-1",
+            "time": np.arange(n) * 0.28,
+            "leg": leg,
+            "sagittal": g[:, 0],
+            "lateral": g[:, 1],
+            "turn": g[:, 2],
+            "q_sagittal": q[:, 0],
+            "q_lateral": q[:, 1],
+            "q_yaw": q[:, 2],
+            "gait_valid": True,
+        }
+    )
+
+
+def test_block_folds_are_contiguous_in_time(rng):
+    steps = synthetic_steps(rng, 100)
+    blocks = folds(steps, 4, "blocks", rng)
+    assert [len(b) for b in blocks] == [25, 25, 25, 25]
+    assert all(np.all(np.diff(b) == 1) for b in blocks)
+    random = folds(steps, 4, "random", rng)
+    assert sorted(np.concatenate(random)) == list(range(100))
+
+
+def test_cross_validation_on_data_the_kinematics_made(rng):
+    result = cross_validate(synthetic_steps(rng), GaitConfig(), 4, "blocks", rng)
+    assert result["kinematic"][0].mean() < 0.004  # only the 2 mm noise
+    assert result["learned"][0].mean() < 0.01
+    assert len(result["learned"][0]) == 400
+
+
+def test_residual_correlations_are_correlations(rng):
+    table = residual_correlations(synthetic_steps(rng), GaitConfig())
+    assert set(table) == {"sagittal", "lateral", "yaw"}
+    assert all(-1 <= r <= 1 for row in table.values() for r in row.values())
+    assert abs(table["sagittal"]["pitch"]) < 1e-9  # least squares: residuals orthogonal to x
+
+
+def test_missing_columns_and_too_few_steps(rng):
+    with pytest.raises(StepcastError, match="lacks column"):
+        usable_steps(synthetic_steps(rng).drop(columns=["q_yaw"]))
+    with pytest.raises(StepcastError, match="too few"):
+        cross_validate(synthetic_steps(rng, 5), GaitConfig(), 4, "random", rng)
+
+
+@pytest.fixture(scope="module")
+def quick_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "results"
+    metrics = reproduce(out, ReproduceConfig.quick(seed=3))
+    return out, metrics
+
+
+def test_reproduce_quick_writes_the_report(quick_results):
+    out, metrics = quick_results
+    for name in (
+        "report.md",
+        "report.html",
+        "metrics.json",
+        "steps.parquet",
+        "models/ariane.json",
+        "figures/fig8_fitted_lines.png",
+        "figures/fig9_working_spaces.png",
+    ):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "metrics.json").read_text())["format"] == "stepcast-metrics/1"
+    rows = {(r["data"], r["folds"]) for r in metrics["table"]}
+    assert ("full set", "random") in rows and ("conny", "blocks") in rows
+    assert "| stage | seconds |" in (out / "report.md").read_text()
+
+
+def test_same_seed_same_metrics_bit_for_bit(quick_results, tmp_path):
+    out, _ = quick_results
+    again = tmp_path / "again"
+    reproduce(again, ReproduceConfig.quick(seed=3))
+    assert (again / "metrics.json").read_bytes() == (out / "metrics.json").read_bytes()
+
+
+def test_fit_and_predict_cli(quick_results, tmp_path, capsys):
+    out, _ = quick_results
+    model = tmp_path / "model.json"
+    assert main(["fit", str(out / "steps.parquet"), "--robot", "ariane", "--out", str(model)]) == 0
+    assert main(["predict", "--model", str(model), "--command", "0.5,0,0.2", "--leg", "left"]) == 0
+    assert "left foot lands at" in capsys.readouterr().out
+    # a model for another configuration c
+    other = tmp_path / "other.toml"
+    other.write_text("[gait]\nsagittal_gain = 0.2\n")
+    assert (
+        main(
+            [
+                "predict",
+                "--model",
+                str(model),
+                "--command",
+                "0,0,0",
+                "--leg",
+                "left",
+                "--robot",
+                str(other),
+            ]
+        )
+        == 2
+    )
+    assert "fitted for configuration c" in capsys.readouterr().err
+
+
+def test_fit_cli_bad_tables(tmp_path, capsys, rng):
+    bad = tmp_path / "bad.parquet"
+    synthetic_steps(rng).drop(columns=["q_lateral"]).to_parquet(bad)
+    assert main(["fit", str(bad), "--out", str(tmp_path / "m.json")]) == 2
+    assert "lacks column(s) q_lateral" in capsys.readouterr().err
+    few = tmp_path / "few.parquet"
+    synthetic_steps(rng, 2).to_parquet(few)
+    assert main(["fit", str(few), "--out", str(tmp_path / "m.json")]) == 2
+    assert "too few" in capsys.readouterr().err
+    assert not (tmp_path / "m.json").exists()
