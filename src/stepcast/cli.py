@@ -41,6 +41,17 @@ def _non_negative_float(text: str) -> float:
     return value
 
 
+def _pose(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: need X,Y,HEADING numbers") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: need three comma-separated values X,Y,HEADING")
+    return values  # type: ignore[return-value]
+
+
 def _seed(text: str) -> int:
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"{text!r} must be a non-negative integer")
@@ -135,6 +146,23 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--quick", action="store_true", help="a small version, under a minute")
     reproduce.add_argument("--seed", type=_seed, default=1)
     reproduce.add_argument("--minutes", type=_positive_float, help="walking per robot [min] (5)")
+
+    plan = sub.add_parser("plan", help="plan footsteps to a target, walk them in simulation")
+    plan.add_argument("--robot", default="ariane", help="robot to walk (default: ariane)")
+    plan.add_argument(
+        "--model", type=Path, help="learned model file; without it, the kinematic model"
+    )
+    plan.add_argument(
+        "--target",
+        type=_pose,
+        required=True,
+        help="X,Y,HEADING of the foot's target: m, m, rad, from the start (x forward)",
+    )
+    plan.add_argument("--foot", choices=("left", "right"), required=True, help="the foot to place")
+    plan.add_argument(
+        "--out", type=Path, required=True, help="directory for plan.json and plan.png"
+    )
+    plan.add_argument("--seed", type=_seed, default=1, help="seed of the capture noise")
 
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
@@ -373,6 +401,109 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan(args: argparse.Namespace) -> int:
+    import json
+    import math
+
+    from stepcast.atomic import atomic_directory
+    from stepcast.closed_loop import walk_to
+    from stepcast.cpg import LEGS
+    from stepcast.individuals import load_individual
+    from stepcast.planner import FootstepModel, FootstepPlanner, check_target
+    from stepcast.predictors import KinematicPredictor, load_model
+    from stepcast.walker import Walker
+
+    individual = load_individual(args.robot)
+    leg = LEGS.index(args.foot)
+    predictor = (
+        load_model(args.model, individual.gait)
+        if args.model
+        else KinematicPredictor(individual.gait)
+    )
+    check_target(args.target, Walker(individual).feet(), leg)  # before any work: NaN, own footprint
+    planner = FootstepPlanner(FootstepModel(predictor, individual.gait))
+    start = time.perf_counter()
+    walk = walk_to(
+        individual, planner, np.array(args.target), leg, np.random.default_rng(args.seed)
+    )
+    wall = time.perf_counter() - start
+    with atomic_directory(args.out) as tmp:
+        doc = {
+            "robot": individual.name,
+            "model": str(args.model) if args.model else "kinematic",
+            "target": {
+                "x": args.target[0],
+                "y": args.target[1],
+                "yaw": args.target[2],
+                "foot": args.foot,
+            },
+            "first_plan": [
+                dict(zip(("leg", "x", "y", "yaw"), (LEGS[s[0]], *s[1:]), strict=True))
+                for s in walk.first_plan
+            ],
+            "walked": [
+                dict(zip(("leg", "x", "y", "yaw"), (LEGS[s[0]], *s[1:]), strict=True))
+                for s in walk.walked
+            ],
+            "steps": walk.steps,
+            "fell": walk.fell,
+            "final_position_error_m": None if walk.final is None else walk.position_error,
+            "final_yaw_error_rad": None if walk.final is None else walk.yaw_error,
+            "hit": walk.hit,
+        }
+        (tmp / "plan.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        _plot_plan(walk, tmp / "plan.png")
+    if walk.fell:
+        print(f"the robot fell after {walk.steps} steps; see {args.out / 'plan.json'}")
+        return 1
+    print(
+        f"{args.foot} foot landed {100 * walk.position_error:.2f} cm and {math.degrees(walk.yaw_error):.2f} deg "
+        f"from the target after {walk.steps} steps ({'hit' if walk.hit else 'miss'}: 3.35 cm, 5 deg) "
+        f"in {wall:.1f} s -> {args.out}"
+    )
+    return 0
+
+
+def _plot_plan(walk, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stepcast.figures import save
+
+    fig, ax = plt.subplots(figsize=(7, 6))
+    colours = ("tab:blue", "tab:orange")
+    for points, marker, label in (
+        (walk.first_plan, "x", "first plan"),
+        (walk.walked, "o", "walked"),
+    ):
+        for leg in (0, 1):
+            mine = [p for p in points if p[0] == leg]
+            if mine:
+                xy = np.array([p[1:3] for p in mine])
+                ax.plot(
+                    xy[:, 0],
+                    xy[:, 1],
+                    marker,
+                    ms=4,
+                    color=colours[leg],
+                    alpha=0.8,
+                    label=f"{label}, {('left', 'right')[leg]}",
+                    mfc="none" if marker == "o" else None,
+                )
+    tx, ty, tyaw = walk.target
+    ax.add_patch(
+        plt.Circle((tx, ty), 0.0335, color="green", alpha=0.3, label="target (tennis ball)")
+    )
+    ax.arrow(tx, ty, 0.08 * np.cos(tyaw), 0.08 * np.sin(tyaw), width=0.005, color="green")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7)
+    save(fig, path)
+
+
 def _render(args: argparse.Namespace) -> int:
     from stepcast.individuals import load_individual
     from stepcast.render import render_picture, render_session
@@ -401,6 +532,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "steps": _steps,
         "fit": _fit,
         "predict": _predict,
+        "plan": _plan,
         "reproduce": _reproduce,
         "render": _render,
     }

@@ -135,3 +135,28 @@ def save(fig: plt.Figure, path) -> None:
     with atomic_file(path) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png", metadata={"Software": None})
     plt.close(fig)
+
+
+def plot_planning(rows: list[dict[str, object]], axes) -> list[Axes]:
+    """Final position error of every planned walk, one panel per robot, one curve per method
+    (share of targets within a given error; falls never arrive)."""
+    robots = sorted({r["robot"] for r in rows})
+    for ax, robot in zip(np.atleast_1d(axes), robots, strict=False):
+        for method in sorted({r["method"] for r in rows}):
+            err = np.sort(
+                [
+                    100 * r["position_error"]
+                    for r in rows
+                    if r["robot"] == robot and r["method"] == method
+                ]
+            )
+            share = np.arange(1, len(err) + 1) / len(err)
+            ok = np.isfinite(err)
+            ax.step(err[ok], share[ok], where="post", label=method)
+        ax.axvline(3.35, color="grey", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("final foot position error [cm]")
+        ax.set_ylabel("share of targets")
+        ax.set_title(robot)
+        ax.legend(fontsize=7)
+    return list(np.atleast_1d(axes))

@@ -257,6 +257,9 @@ def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float
 
 
 def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
+    import faulthandler
+
+    faulthandler.disable()  # a crash here is reported by the parent in one line, not as a dump
     try:
         conn.send(("ok", _parse(path)))
     except BaseException as exc:

@@ -48,6 +48,7 @@ class ReproduceConfig:
     robots: tuple[str, ...] = ("ariane", "conny")
     transfer_steps: int = 500
     learning_sizes: tuple[int, ...] = (20, 50, 100, 200, 500, 1000)
+    planning_targets: int = 100  # random targets per robot for the footstep planner
     workers: int = 2
 
     def __post_init__(self) -> None:
@@ -58,7 +59,13 @@ class ReproduceConfig:
 
     @classmethod
     def quick(cls, seed: int = 1) -> ReproduceConfig:
-        return cls(minutes=0.6, seed=seed, transfer_steps=100, learning_sizes=(20, 50, 100))
+        return cls(
+            minutes=0.6,
+            seed=seed,
+            transfer_steps=100,
+            learning_sizes=(20, 50, 100),
+            planning_targets=6,
+        )
 
 
 def _simulate(robot: str, minutes: float, seed: int, out: str) -> str:
@@ -153,7 +160,7 @@ def reproduce(
                 models[robot] = learned
             return models
 
-        stages.run("fit", fit)
+        models = stages.run("fit", fit)
 
         def experiment() -> dict[str, object]:
             pooled_gait = gaits[config.robots[0]]
@@ -184,6 +191,22 @@ def reproduce(
             }
 
         results = stages.run("experiments", experiment)
+
+        def planning() -> dict[str, object]:
+            from stepcast.closed_loop import evaluate_planning, summarise_planning
+            from stepcast.predictors import KinematicPredictor
+
+            predictors = {
+                r: {"learned": models[r], "kinematic": KinematicPredictor(gaits[r])}
+                for r in config.robots
+            }
+            rows = evaluate_planning(
+                predictors, config.planning_targets, config.seed, config.workers
+            )
+            pd.DataFrame(rows).to_parquet(tmp / "planning.parquet", index=False)
+            return {"summary": summarise_planning(rows), "_rows": rows}
+
+        results["planning"] = stages.run("planning", planning)
         metrics = _metrics(config, all_steps, steps, detection, results)
         write_json(tmp / "metrics.json", metrics)
         stages.run("figures", lambda: _figures(tmp / "figures", steps, gaits, results))
@@ -246,6 +269,11 @@ def _figures(folder: Path, steps: pd.DataFrame, gaits, results) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     plot_error_vs_step_size(results["_sizes"], {n: e[0] for n, e in results["_errors"].items()}, ax)
     save(fig, folder / "error_vs_step_size.png")
+    from stepcast.figures import plot_planning
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    plot_planning(results["planning"]["_rows"], axes)
+    save(fig, folder / "planning.png")
 
 
 FIGURES = (
@@ -256,6 +284,7 @@ FIGURES = (
     ),
     ("error_vs_training_size.png", "Learned error against training-set size"),
     ("error_vs_step_size.png", "Mean error against step size"),
+    ("planning.png", "Footstep planning: final foot position error of every target, per method"),
 )
 
 
@@ -363,6 +392,25 @@ def _report(folder: Path, config: ReproduceConfig, m: dict, times: dict[str, flo
         + ", ".join(f"{n} {100 * share[f'{n}_error_share']:.0f} %" for n in PREDICTORS)
         + ".",
     ]
+    plan = m["planning"]["summary"]
+    lines += [
+        "",
+        "## Footstep planning to a target (beyond the paper)",
+        "",
+        f"{config.planning_targets} random targets per robot, 0.5-2 m away with any heading, for "
+        "either foot; walked in closed loop, re-planning from every measured footstep. A hit is "
+        "within 3.35 cm (half a tennis ball) and 5 degrees.",
+        "",
+        "| robot | method | hit | falls | position mean / p95 | heading mean / p95 | steps (median) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for robot, methods in plan.items():
+        for method, r in methods.items():
+            lines.append(
+                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
+                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
+                f"{r['yaw_mean_deg']:.2f} / {r['yaw_p95_deg']:.2f}° | {r['steps_median']:.0f} |"
+            )
     lines += [
         "",
         "## Step detection against ground truth",

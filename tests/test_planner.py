@@ -1,0 +1,132 @@
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from stepcast.cli import main
+from stepcast.closed_loop import walk_to
+from stepcast.cpg import LEFT, RIGHT
+from stepcast.gait import GaitConfig
+from stepcast.individuals import ariane
+from stepcast.planner import (
+    FootstepModel,
+    FootstepPlanner,
+    PlanningError,
+    check_target,
+    limit_command,
+)
+from stepcast.predictors import KinematicPredictor, LearnedPredictor, save_model
+
+GAIT = GaitConfig()
+FEET = np.array([[0.03, 0.086, 0.0], [0.03, -0.078, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return FootstepModel(KinematicPredictor(GAIT), GAIT)
+
+
+def test_the_table_inverts_the_predictor(model, rng):
+    for _ in range(30):
+        g_true = limit_command(rng.uniform(-0.5, 0.5, 3), 0.6)
+        leg = int(rng.integers(0, 2))
+        p = KinematicPredictor(GAIT).footsteps(g_true[None], np.array([leg]))[0]
+        # the box around the true command contains it: the inverse must find the footstep
+        _g, p_found, err = model.best_command(p, leg, g_true)
+        assert err < 1e-3  # [m, weighted]: the search resolves 1/8 of a grid step, 0.006 in g
+        np.testing.assert_allclose(p_found[:2], p[:2], atol=1e-3)
+
+
+def test_footstep_lookup_matches_the_predictor(model, rng):
+    g = rng.uniform(-1, 1, (40, 3))
+    for leg in (LEFT, RIGHT):
+        exact = KinematicPredictor(GAIT).footsteps(g, np.full(40, leg))
+        looked_up = np.array([model.footstep(gi, leg) for gi in g])
+        np.testing.assert_allclose(looked_up, exact, atol=1e-4)  # [m, rad]
+
+
+def test_plans_respect_the_rate_limit_and_reach_the_target(model):
+    planner = FootstepPlanner(model)
+    target = np.array([1.0, 0.4, 0.8])
+    steps = planner.plan(FEET, LEFT, np.zeros(3), target, RIGHT)
+    assert steps[-1].final and steps[-1].leg == RIGHT
+    np.testing.assert_allclose(steps[-1].pose, target, atol=0.01)
+    commands = np.array([np.zeros(3)] + [s.command for s in steps])
+    assert np.abs(np.diff(commands, axis=0)).max() <= model.max_change + 1e-9
+    assert (np.abs(commands).sum(axis=1) <= model.command_limit + 1e-9).all()
+    assert [s.leg for s in steps] == [RIGHT if i % 2 == 0 else LEFT for i in range(len(steps))]
+
+
+def test_bad_targets(model):
+    with pytest.raises(PlanningError, match="finite"):
+        check_target([np.nan, 0, 0], FEET, RIGHT)
+    with pytest.raises(PlanningError, match="inside the robot's own footprint"):
+        check_target([0.03, 0.09, 0.0], FEET, RIGHT)
+    with pytest.raises(PlanningError, match="three finite numbers"):
+        FootstepPlanner(model).plan(FEET, LEFT, np.zeros(3), [1.0, 2.0], RIGHT)
+
+
+def test_closed_loop_walk_hits_a_target():
+    planner = FootstepPlanner(FootstepModel(KinematicPredictor(GAIT), GAIT))
+    walk = walk_to(ariane(), planner, np.array([0.6, 0.2, 0.4]), LEFT, np.random.default_rng(1))
+    assert not walk.fell and walk.final is not None
+    assert walk.hit, (walk.position_error, walk.yaw_error)
+    naive = walk_to(ariane(), None, np.array([0.6, 0.2, 0.4]), LEFT, np.random.default_rng(1))
+    assert naive.steps > 0
+
+
+def test_plan_cli_and_its_errors(tmp_path, capsys, rng):
+    g = rng.uniform(-1, 1, (300, 3))
+    leg = rng.integers(0, 2, 300)
+    learned = LearnedPredictor(GAIT).fit(g, leg, KinematicPredictor(GAIT).predict(g, leg))
+    model = tmp_path / "model.json"
+    save_model(model, learned, {"robot": "ariane", "steps": 300})
+    out = tmp_path / "plan"
+    code = main(
+        [
+            "plan",
+            "--robot",
+            "ariane",
+            "--model",
+            str(model),
+            "--target",
+            "0.6,-0.2,-0.3",
+            "--foot",
+            "right",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    doc = json.loads((out / "plan.json").read_text())
+    assert doc["hit"] and doc["walked"] and (out / "plan.png").stat().st_size > 1000
+    for target, message in (("nan,0,0", "finite"), ("0.03,0.08,0", "own footprint")):
+        assert (
+            main(["plan", "--target", target, "--foot", "right", "--out", str(tmp_path / "x")]) == 2
+        )
+        assert message in capsys.readouterr().err
+    other = dataclasses.replace(GAIT, sagittal_gain=0.2)
+    save_model(
+        tmp_path / "other.json",
+        LearnedPredictor(other).fit(g, leg, KinematicPredictor(other).predict(g, leg)),
+        {"robot": "other", "steps": 300},
+    )
+    assert (
+        main(
+            [
+                "plan",
+                "--model",
+                str(tmp_path / "other.json"),
+                "--target",
+                "1,0,0",
+                "--foot",
+                "left",
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+        == 2
+    )
+    assert "fitted for configuration c" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
