@@ -60,10 +60,12 @@ def walk_to(
     target: NDArray[np.float64],
     target_leg: int,
     rng: np.random.Generator,
-    max_steps: int = 100,
+    max_steps: int = 150,
 ) -> Walk:
     """Walk ``individual`` to put ``target_leg`` on ``target``: with ``planner``, re-planning after
-    every measured footstep; with ``planner=None``, the naive proportional controller."""
+    every measured footstep; with ``planner=None``, the naive proportional controller. A walk that
+    has not finished after ``max_steps`` (as long as the planner's own longest plan) ends there,
+    scored by the chosen foot's last landing."""
     walker = Walker(individual, rng=rng)
     feet = walker.feet()
     target = check_target(target, feet, target_leg)
