@@ -41,15 +41,18 @@ def _non_negative_float(text: str) -> float:
     return value
 
 
-def _pose(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
+def _three_numbers(text: str, names: str) -> tuple[float, float, float]:
     try:
-        values = tuple(float(p) for p in parts)
+        values = tuple(float(p) for p in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: need X,Y,HEADING numbers") from None
+        raise argparse.ArgumentTypeError(f"{text!r}: need {names} numbers") from None
     if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r}: need three comma-separated values X,Y,HEADING")
+        raise argparse.ArgumentTypeError(f"{text!r}: need three comma-separated values {names}")
     return values  # type: ignore[return-value]
+
+
+def _pose(text: str) -> tuple[float, float, float]:
+    return _three_numbers(text, "X,Y,HEADING")
 
 
 def _seed(text: str) -> int:
@@ -59,16 +62,12 @@ def _seed(text: str) -> int:
 
 
 def _command(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: need SAGITTAL,LATERAL,TURN numbers") from None
-    if len(values) != 3 or any(not -1.0 <= v <= 1.0 for v in values):
+    values = _three_numbers(text, "SAGITTAL,LATERAL,TURN")
+    if any(not -1.0 <= v <= 1.0 for v in values):
         raise argparse.ArgumentTypeError(
-            f"{text!r}: need three comma-separated values, each in [-1, 1]"
+            f"{text!r}: each of SAGITTAL,LATERAL,TURN must be in [-1, 1]"
         )
-    return values  # type: ignore[return-value]
+    return values
 
 
 def build_parser() -> argparse.ArgumentParser:
