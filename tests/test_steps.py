@@ -109,7 +109,7 @@ def test_detection_against_ground_truth(ariane_session):
     report = detection_report(ariane_session)
     assert report["precision"] >= 0.98
     assert report["recall_observable"] >= 0.98  # long occlusions hide the rest
-    assert report["recall"] >= 0.85
+    assert report["recall"] >= 0.98  # the default capture has short occlusions only
     assert report["timing_median_frames"] <= 1.0
     assert report["position_median"] <= 0.003
     assert np.degrees(report["yaw_median"]) <= 1.0

@@ -31,7 +31,7 @@ class CaptureConfig:
     occlusion_rate: float = 0.1  # short occlusions per marker per second [1/s]
     occlusion_min: float = 0.02  # shortest short occlusion [s]
     occlusion_max: float = 0.08  # longest short occlusion [s]
-    long_gap_rate: float = 0.005  # long occlusions per marker per second [1/s]
+    long_gap_rate: float = 0.0  # long occlusions per marker per second, off by default [1/s]
     long_gap_min: float = 0.3  # [s]
     long_gap_max: float = 1.0  # [s]
 
