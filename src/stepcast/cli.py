@@ -323,8 +323,8 @@ def _fit(args: argparse.Namespace) -> int:
             "name the one whose configuration c the model is for with --robot"
         )
     individual = load_individual(args.robot or robots[0])
-    if args.robot is None or individual.name in robots:
-        steps = steps[steps["robot"] == individual.name] if individual.name in robots else steps
+    if individual.name in robots:  # a named robot's own steps; a robot file fits all of them
+        steps = steps[steps["robot"] == individual.name]
     g, leg, q, _ = arrays(steps)
     learned = LearnedPredictor(individual.gait, LinearFootstepModel(args.feature)).fit(g, leg, q)
     provenance = {

@@ -85,7 +85,7 @@ def walk_to(
                 )
                 walk.planned.append((1 - support, *pose.tolist()))
             else:
-                partner = _naive_partner(planner, target, target_leg, feet)
+                partner = _naive_partner(target, target_leg, feet)
                 command = naive_command(feet, target, target_leg, partner)
                 stopping = stopping or not command.any()
                 command = np.zeros(3) if stopping else command
@@ -105,7 +105,9 @@ def walk_to(
     return walk
 
 
-def _naive_partner(planner, target, target_leg, feet) -> NDArray[np.float64]:
+def _naive_partner(
+    target: NDArray[np.float64], target_leg: int, feet: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Where the naive controller wants the other foot: beside the target at the current width."""
     width = float(np.hypot(*(feet[0, :2] - feet[1, :2])))
     side = -1.0 if target_leg == 0 else 1.0  # the right foot stands to the left foot's right

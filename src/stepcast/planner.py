@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepcast.cpg import LEFT, LEGS, RIGHT
 from stepcast.errors import StepcastError
 from stepcast.gait import GaitConfig
-from stepcast.step_transform import relative_pose, rotate, wrap_angle
+from stepcast.step_transform import rotate, wrap_angle
 
 YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
 #: Largest |g|_1 any controller here commands: the open-loop gait falls when several command
@@ -37,14 +37,6 @@ SPACING = GRID[1] - GRID[0]
 
 class PlanningError(StepcastError, ValueError):
     """A target the planner cannot or must not walk to."""
-
-
-def compose(pose: NDArray[np.float64], footstep: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World pose of a footstep given in the frame of ``pose``."""
-    out = np.empty(3)
-    out[:2] = pose[:2] + rotate(footstep[:2], pose[2])
-    out[2] = wrap_angle(pose[2] + footstep[2])
-    return out
 
 
 class FootstepModel:
@@ -213,7 +205,7 @@ class FootstepPlanner:
         halt = self.model.halt[target_leg]  # target foot in the frame of the other foot
         yaw = -halt[2]
         pos = -rotate(halt[:2], yaw)
-        return compose(target, np.array([pos[0], pos[1], yaw]))
+        return _compose(target, np.array([pos[0], pos[1], yaw]))
 
     def choose(
         self,
@@ -328,12 +320,6 @@ def limit_command(g: NDArray[np.float64], limit: float) -> NDArray[np.float64]:
     return g * (limit / norm) if norm > limit else g
 
 
-def _stance(feet: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The frame between two feet: midpoint, mean heading."""
-    yaw = math.atan2(np.sin(feet[:, 2]).sum(), np.cos(feet[:, 2]).sum())
-    return np.array([feet[:, 0].mean(), feet[:, 1].mean(), yaw])
-
-
 def check_target(
     target: ArrayLike, feet: NDArray[np.float64], target_leg: int
 ) -> NDArray[np.float64]:
@@ -362,10 +348,8 @@ def naive_command(
 ) -> NDArray[np.float64]:
     """The naive controller: command proportional to the remaining stance error, stop when close;
     limited to the same ``COMMAND_LIMIT`` as the planner, so that both walk equally safely."""
-    stance = _stance(feet)
-    goals = np.empty((2, 3))
-    goals[target_leg], goals[1 - target_leg] = target, partner
-    e = relative_pose(stance[:2], stance[2], _stance(goals)[:2], _stance(goals)[2])
+    goals = (target, partner) if target_leg == LEFT else (partner, target)
+    e = _relative(_stance2(feet[0], feet[1]), _stance2(*goals))
     if np.hypot(e[0], e[1]) < 0.02 and abs(e[2]) < math.radians(3):
         return np.zeros(3)
     return limit_command(np.clip(e / np.array([0.3, 0.1, 0.5]), -1.0, 1.0), COMMAND_LIMIT)

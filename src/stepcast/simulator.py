@@ -21,6 +21,7 @@ from stepcast.errors import InvalidConfigError
 from stepcast.gait import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
 from stepcast.individuals import Individual
 from stepcast.mjcf import ModelIndex, load_model
+from stepcast.truth import quat_yaw
 
 GRAVITY = 9.81  # [m/s^2]
 
@@ -117,12 +118,6 @@ class SessionRecord:
     @property
     def n_ticks(self) -> int:
         return len(self.time)
-
-
-def _yaw_quat(quat: NDArray[np.float64]) -> NDArray[np.float64]:
-    w, x, y, z = quat
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 def _plan_targets(
@@ -291,7 +286,8 @@ def simulate_session(
 def _reset(data: mujoco.MjData, model: mujoco.MjModel, qpos_standing: NDArray) -> None:
     """Stand the robot up where it fell, facing the way it faced, at rest."""
     x, y = data.qpos[0], data.qpos[1]
-    heading = _yaw_quat(data.qpos[3:7].copy())
+    yaw = float(quat_yaw(data.qpos[3:7]))
+    heading = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
     mujoco.mj_resetData(model, data)
     data.qpos[:] = qpos_standing
     data.qpos[0], data.qpos[1] = x, y
