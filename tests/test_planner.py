@@ -10,9 +10,12 @@ from stepcast.cpg import LEFT, RIGHT
 from stepcast.gait import GaitConfig
 from stepcast.individuals import ariane
 from stepcast.planner import (
+    GRID,
+    YAW_WEIGHT,
     FootstepModel,
     FootstepPlanner,
     PlanningError,
+    _compose,
     check_target,
     limit_command,
 )
@@ -51,11 +54,40 @@ def test_plans_respect_the_rate_limit_and_reach_the_target(model):
     target = np.array([1.0, 0.4, 0.8])
     steps = planner.plan(FEET, LEFT, np.zeros(3), target, RIGHT)
     assert steps[-1].final and steps[-1].leg == RIGHT
-    np.testing.assert_allclose(steps[-1].pose, target, atol=0.01)
+    miss = steps[-1].pose - target
+    assert np.linalg.norm(miss * [1.0, 1.0, YAW_WEIGHT]) <= planner.config.place_tolerance  # [m]
     commands = np.array([np.zeros(3)] + [s.command for s in steps])
     assert np.abs(np.diff(commands, axis=0)).max() <= model.max_change + 1e-9
     assert (np.abs(commands).sum(axis=1) <= model.command_limit + 1e-9).all()
     assert [s.leg for s in steps] == [RIGHT if i % 2 == 0 else LEFT for i in range(len(steps))]
+
+
+def test_two_steps_find_where_the_first_foot_must_go(model, rng):
+    n = len(GRID)
+    for _ in range(20):
+        leg = int(rng.integers(0, 2))
+        i1 = rng.integers(12, n - 12, 3)
+        i2 = i1 + rng.integers(-2, 3, 3)  # two grid steps: within the rate limiter's box
+        g1, g2 = GRID[i1], GRID[i2]
+        if np.abs(g1).sum() > model.command_limit or np.abs(g2).sum() > model.command_limit:
+            continue
+        first = model.table[leg][tuple(i1)]
+        goal = _compose(first, model.table[1 - leg][tuple(i2)])  # the other foot's landing
+        g, _p, err = model.best_two_steps(goal, leg, g1 + rng.uniform(-0.02, 0.02, 3))
+        assert err < 1e-9  # the exact pair is among the candidates (others may tie)
+        assert np.abs(g).sum() <= model.command_limit + 1e-9
+
+
+def test_braking_at_the_command_limit_turns_back(model):
+    """Walking right at the L1 limit with the goal to the left: the command must turn toward the
+    goal while staying inside both the rate limiter's box and the limit (it once froze there)."""
+    planner = FootstepPlanner(model)
+    g_now = np.array([0.0, -model.command_limit, 0.0])
+    target = np.array([0.2, 0.6, -0.3])
+    g, _pose, final = planner.choose(FEET, RIGHT, g_now, target, LEFT)
+    assert not final and g[1] > g_now[1] + 0.05
+    assert np.abs(g).sum() <= model.command_limit + 1e-9
+    assert np.all(np.abs(g - g_now) <= model.max_change + 1e-9)
 
 
 def test_bad_targets(model):

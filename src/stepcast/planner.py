@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepcast.cpg import LEFT, LEGS, RIGHT
 from stepcast.errors import StepcastError
 from stepcast.gait import GaitConfig
-from stepcast.step_transform import rotate, wrap_angle
+from stepcast.step_transform import relative_pose, rotate, wrap_angle
 
 YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
 #: Largest |g|_1 any controller here commands: the open-loop gait falls when several command
@@ -33,6 +33,7 @@ YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
 COMMAND_LIMIT = 0.6
 GRID = np.linspace(-1.0, 1.0, 41)  # command grid, spacing 0.05
 SPACING = GRID[1] - GRID[0]
+_FAR = 1e3  # [m]: a footstep no goal is near, for commands the planner must not use
 
 
 class PlanningError(StepcastError, ValueError):
@@ -68,12 +69,23 @@ class FootstepModel:
         self._outside = (
             np.abs(GRID)[:, None, None] + np.abs(GRID)[None, :, None] + np.abs(GRID)[None, None, :]
         ) > command_limit + 1e-9
-        halt = self.table[:, n // 2, n // 2, n // 2]
+        # grid offsets from one step's command to the next that the rate limiter always allows
+        # (a table padded by those offsets, with far-away footsteps outside the grid and the limit)
+        w = int(self.max_change / SPACING + 1e-9)
+        self._pad = w
+        self._padded_shape = (n + 2 * w,) * 3
+        window = np.stack(np.meshgrid(*[np.arange(-w, w + 1)] * 3, indexing="ij"), -1)
+        self._window_flat = np.ravel_multi_index(
+            (window.reshape(-1, 3) + w).T, self._padded_shape
+        ) - np.ravel_multi_index((w, w, w), self._padded_shape)
+        padded = np.full((2, *self._padded_shape, 3), _FAR)
+        inner = np.where(self._outside[None, ..., None], _FAR, self.table)
+        padded[:, w : w + n, w : w + n, w : w + n] = inner
+        self._padded = padded.reshape(2, -1, 3)
+        halt = self.table[:, n // 2, n // 2, n // 2]  # (2, 3): footstep of each leg at g = 0
         self.halt = halt
         #: farthest any footstep lands from the support foot [m]: goals beyond need more steps
-        self.reach = float(
-            np.hypot(self.table[..., 0], self.table[..., 1]).max()
-        )  # (2, 3): footstep of each leg at g = 0
+        self.reach = float(np.hypot(self.table[..., 0], self.table[..., 1]).max())
         # the stance's advance per step at |g| = 1 on each axis, averaged over both legs
         unit = [
             self.table[:, -1, n // 2, n // 2, 0],
@@ -142,6 +154,39 @@ class FootstepModel:
         err = (p - goal) * weights
         err[2] = wrap_angle(p[2] - goal[2]) * YAW_WEIGHT
         return g, p, float(np.linalg.norm(err))
+
+    def best_two_steps(
+        self, goal: NDArray[np.float64], leg: int, g_now: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """Two steps looked at together: ``leg`` steps now, then the other leg (now the support
+        foot) steps to ``goal``, given in the support foot's frame. Both commands on the grid, each
+        within the box of the one before and within the command limit.
+
+        Placing one foot after the other, greedily, lets the pair chase each other: each placement
+        leaves the other foot's next step outside its box, and the robot shuffles about the target.
+
+        Returns ``(g of the first step, its footstep, weighted error [m] of the second)``.
+        """
+        lo = np.clip(np.searchsorted(GRID, g_now - self.max_change - 1e-9), 0, len(GRID) - 1)
+        hi = np.clip(
+            np.searchsorted(GRID, g_now + self.max_change + 1e-9, side="right"), 1, len(GRID)
+        )
+        first = np.stack(
+            np.meshgrid(*(np.arange(a, b) for a, b in zip(lo, hi, strict=True)), indexing="ij"), -1
+        ).reshape(-1, 3)
+        first = first[~self._outside[first[:, 0], first[:, 1], first[:, 2]]]
+        if not len(first):
+            return g_now.copy(), self.footstep(g_now, leg), math.inf
+        p1 = self.table[leg][first[:, 0], first[:, 1], first[:, 2]]
+        wanted = relative_pose(p1[:, :2], p1[:, 2], goal[:2], goal[2])  # goal from each landing
+        flat = np.ravel_multi_index((first + self._pad).T, self._padded_shape)
+        p2 = self._padded[1 - leg][flat[:, None] + self._window_flat[None]]  # (n, window, 3)
+        d = p2 - wanted[:, None, :]
+        d[..., 2] *= YAW_WEIGHT  # no wrap: footstep yaws are far from the seam, and so is the best
+        cost = np.einsum("...i,...i->...", d, d)
+        n, _ = np.unravel_index(np.argmin(cost), cost.shape)
+        best = float(cost.min())
+        return GRID[first[n]], p1[n], math.sqrt(best) if best < _FAR**2 else math.inf
 
     def interpolate(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
         """Trilinear interpolation of the table at commands ``g`` (m, 3) -> footsteps (m, 3)."""
@@ -226,6 +271,11 @@ class FootstepPlanner:
             g, p, err = self.model.best_command(
                 p_goal, leg, g_now, refine_within=2 * self.config.approach
             )
+            if leg != target_leg and err <= 2 * self.config.approach:
+                # the target foot steps next: place this one where that step can reach the target
+                g2, p2, err2 = self.model.best_two_steps(_relative(support, target), leg, g_now)
+                if err2 <= self.config.approach:
+                    return g2, _compose(support, p2), False
             if err <= self.config.approach:
                 return (
                     g,
@@ -242,12 +292,22 @@ class FootstepPlanner:
         ]
         norm = sum(abs(v) for v in desired)
         scale = limit / norm if norm > limit else 1.0
-        g = np.array(
-            [
-                min(max(v * scale, max(now - change, -1.0)), min(now + change, 1.0))
-                for v, now in zip(desired, g_now.tolist(), strict=True)
+        now = g_now.tolist()
+        g = [
+            min(max(v * scale, max(n - change, -1.0)), min(n + change, 1.0))
+            for v, n in zip(desired, now, strict=True)
+        ]
+        excess = sum(abs(v) for v in g) - limit
+        if excess > 1e-12:  # the box's clamp left the L1 ball: shrink components toward zero,
+            # each no further than its box allows, in proportion to how far it may shrink
+            nearest = [
+                0.0 if n - change <= 0.0 <= n + change else min(abs(n - change), abs(n + change))
+                for n in now
             ]
-        )
+            room = [abs(v) - m for v, m in zip(g, nearest, strict=True)]
+            share = min(1.0, excess / sum(room)) if sum(room) > 0 else 0.0
+            g = [math.copysign(abs(v) - share * r, v) for v, r in zip(g, room, strict=True)]
+        g = np.array(g)
         return g, _compose(support, self.model.footstep(g, leg)), False
 
     def plan(
