@@ -235,6 +235,7 @@ class PlannedStep:
 class PlannerConfig:
     place_tolerance: float = 0.004  # weighted error [m] under which a foot counts as placed
     approach: float = 0.03  # within this weighted error [m] the foot goes to its best place
+    pair_tolerance: float = 0.01  # [m]: the other foot goes where the target foot can then finish
     max_steps: int = 150
 
 
@@ -274,7 +275,7 @@ class FootstepPlanner:
             if leg != target_leg and err <= 2 * self.config.approach:
                 # the target foot steps next: place this one where that step can reach the target
                 g2, p2, err2 = self.model.best_two_steps(_relative(support, target), leg, g_now)
-                if err2 <= self.config.approach:
+                if err2 <= self.config.pair_tolerance:
                     return g2, _compose(support, p2), False
             if err <= self.config.approach:
                 return (
