@@ -1,11 +1,12 @@
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
 
 from stepcast.cli import main
-from stepcast.closed_loop import walk_to
+from stepcast.closed_loop import summarise_planning, walk_to
 from stepcast.cpg import LEFT, RIGHT
 from stepcast.gait import GaitConfig
 from stepcast.individuals import ariane
@@ -162,3 +163,27 @@ def test_plan_cli_and_its_errors(tmp_path, capsys, rng):
     )
     assert "fitted for configuration c" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_planning_summary_counts_falls_as_misses():
+    def row(method, hit, fell, error):
+        return {
+            "robot": "ariane",
+            "method": method,
+            "steps": 40,
+            "position_error": error,
+            "yaw_error": 0.01 if fell is False else math.inf,
+            "hit": hit,
+            "fell": fell,
+        }
+
+    rows = [
+        row("naive controller", True, False, 0.01),
+        row("naive controller", False, False, 0.05),
+        row("naive controller", False, True, math.inf),
+        row("naive controller", True, False, 0.02),
+    ]
+    s = summarise_planning(rows)["ariane"]["naive controller"]
+    assert s["targets"] == 4 and s["falls"] == 1
+    assert s["hit_share"] == 0.5 and s["hit_share_standing"] == pytest.approx(2 / 3)
+    assert s["position_mean_cm"] == pytest.approx(100 * 0.08 / 3)  # falls have no final error

@@ -188,7 +188,8 @@ def evaluate_planning(
 
 def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, float]]]:
     """Per robot and method: final position error (mean, 95th percentile) [cm], heading error
-    [deg], steps, share of targets hit (within 3.35 cm and 5 degrees), falls."""
+    [deg], steps, share of targets hit (within 3.35 cm and 5 degrees), falls, and the share hit of
+    the walks that did not fall."""
     out: dict[str, dict[str, dict[str, float]]] = {}
     for robot in sorted({r["robot"] for r in rows}):
         out[robot] = {}
@@ -203,6 +204,10 @@ def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dic
                 "targets": len(mine),
                 "hit_share": float(np.mean([r["hit"] for r in mine])),
                 "falls": int(sum(r["fell"] for r in mine)),
+                # the gait's falls taken out: how often the footsteps themselves were good enough
+                "hit_share_standing": float(np.mean([r["hit"] for r in done]))
+                if done
+                else math.nan,
                 "position_mean_cm": float(pos.mean()) if len(pos) else math.nan,
                 "position_p95_cm": float(np.percentile(pos, 95)) if len(pos) else math.nan,
                 "yaw_mean_deg": float(np.mean(yaw)) if len(yaw) else math.nan,

@@ -399,15 +399,17 @@ def _report(folder: Path, config: ReproduceConfig, m: dict, times: dict[str, flo
         "",
         f"{config.planning_targets} random targets per robot, 0.5-2 m away with any heading, for "
         "either foot; walked in closed loop, re-planning from every measured footstep. A hit is "
-        "within 3.35 cm (half a tennis ball) and 5 degrees.",
+        "within 3.35 cm (half a tennis ball) and 5 degrees; a fall is a miss. The falls are the "
+        "open-loop gait's; the next column leaves them out.",
         "",
-        "| robot | method | hit | falls | position mean / p95 | heading mean / p95 | steps (median) |",
-        "|---|---|---|---|---|---|---|",
+        "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | heading mean / p95 | steps (median) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for robot, methods in plan.items():
         for method, r in methods.items():
             lines.append(
                 f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
+                f"{100 * r['hit_share_standing']:.0f} % | "
                 f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
                 f"{r['yaw_mean_deg']:.2f} / {r['yaw_p95_deg']:.2f}° | {r['steps_median']:.0f} |"
             )
