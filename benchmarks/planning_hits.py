@@ -1,0 +1,74 @@
+"""Planner hit shares on more targets than the report's 100, to tell chance from difference.
+
+    python benchmarks/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
+                                       [--models results/models]
+
+The learned model is the one `stepcast reproduce` fitted (``results/models/<robot>.json``); the
+targets are drawn as in the report (0.5-2 m, any heading, either foot), from ``--seed``. Prints, per
+method: hits, falls, other misses, steps, final error, and a 95 % Wilson interval of the hit share.
+Seed 1 is the report's; seed 11 chose the planner's tolerances.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from stepcast.closed_loop import evaluate_planning, summarise_planning
+from stepcast.individuals import load_individual
+from stepcast.predictors import KinematicPredictor, load_model
+
+
+def wilson(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a share ``hits / n``."""
+    p = hits / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="ariane")
+    parser.add_argument("--targets", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--models", type=Path, default=Path("results/models"))
+    args = parser.parse_args()
+    individual = load_individual(args.robot)
+    predictors = {
+        args.robot: {
+            "learned": load_model(args.models / f"{args.robot}.json", individual.gait),
+            "kinematic": KinematicPredictor(individual.gait),
+        }
+    }
+    start = time.perf_counter()
+    rows = evaluate_planning(predictors, args.targets, args.seed)
+    seconds = time.perf_counter() - start
+    table = Table(title=f"{args.robot}: {args.targets} targets, seed {args.seed} ({seconds:.0f} s)")
+    for column in ("method", "hits", "95 % interval", "falls", "other misses", "steps (mean)"):
+        table.add_column(column)
+    table.add_column("position mean / p95")
+    for method, s in summarise_planning(rows)[args.robot].items():
+        mine = [r for r in rows if r["method"] == method]
+        hits = sum(r["hit"] for r in mine)
+        lo, hi = wilson(hits, len(mine))
+        table.add_row(
+            method,
+            f"{hits}/{len(mine)}",
+            f"{100 * lo:.1f}-{100 * hi:.1f} %",
+            str(s["falls"]),
+            str(len(mine) - hits - s["falls"]),
+            f"{np.mean([r['steps'] for r in mine]):.1f}",
+            f"{s['position_mean_cm']:.2f} / {s['position_p95_cm']:.2f} cm",
+        )
+    Console().print(table)
+
+
+if __name__ == "__main__":
+    main()
