@@ -187,3 +187,4 @@ def test_planning_summary_counts_falls_as_misses():
     assert s["targets"] == 4 and s["falls"] == 1
     assert s["hit_share"] == 0.5 and s["hit_share_standing"] == pytest.approx(2 / 3)
     assert s["position_mean_cm"] == pytest.approx(100 * 0.08 / 3)  # falls have no final error
+    assert s["hit_share_within_cm"] == {"1": 0.25, "1.5": 0.25, "2": 0.5}

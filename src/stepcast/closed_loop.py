@@ -15,6 +15,7 @@ from stepcast.walker import FellError, Walker
 
 HIT_POSITION = 0.0335  # [m]: half a tennis ball (6.7 cm)
 HIT_YAW = math.radians(5.0)
+TIGHTER_CM = (1.0, 1.5, 2.0)  # tolerances [cm] the summary also reports, to show precision
 
 
 @dataclass
@@ -208,6 +209,18 @@ def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dic
                 "hit_share_standing": float(np.mean([r["hit"] for r in done]))
                 if done
                 else math.nan,
+                # the share hit at tighter tolerances (heading still within 5 degrees)
+                "hit_share_within_cm": {
+                    f"{cm:g}": float(
+                        np.mean(
+                            [
+                                r["position_error"] <= cm / 100 and r["yaw_error"] <= HIT_YAW
+                                for r in mine
+                            ]
+                        )
+                    )
+                    for cm in TIGHTER_CM
+                },
                 "position_mean_cm": float(pos.mean()) if len(pos) else math.nan,
                 "position_p95_cm": float(np.percentile(pos, 95)) if len(pos) else math.nan,
                 "yaw_mean_deg": float(np.mean(yaw)) if len(yaw) else math.nan,
