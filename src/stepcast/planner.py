@@ -104,6 +104,14 @@ class FootstepModel:
         """Every footstep the leg can make, shape (41**3, 3), in the support foot's frame."""
         return self.table[leg].reshape(-1, 3)
 
+    def _box(self, g_now: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Grid index ranges [lo, hi) per axis of the commands the next step can reach."""
+        lo = np.clip(np.searchsorted(GRID, g_now - self.max_change - 1e-9), 0, len(GRID) - 1)
+        hi = np.clip(
+            np.searchsorted(GRID, g_now + self.max_change + 1e-9, side="right"), 1, len(GRID)
+        )
+        return lo, hi
+
     def best_command(
         self,
         goal: NDArray[np.float64],
@@ -115,10 +123,7 @@ class FootstepModel:
 
         Returns ``(g, predicted footstep, weighted error [m])``.
         """
-        lo = np.clip(np.searchsorted(GRID, g_now - self.max_change - 1e-9), 0, len(GRID) - 1)
-        hi = np.clip(
-            np.searchsorted(GRID, g_now + self.max_change + 1e-9, side="right"), 1, len(GRID)
-        )
+        lo, hi = self._box(g_now)
         box = self.table[leg, lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
         weights = np.array([1.0, 1.0, YAW_WEIGHT])
         diff = (box - goal) * weights
@@ -167,10 +172,7 @@ class FootstepModel:
 
         Returns ``(g of the first step, its footstep, weighted error [m] of the second)``.
         """
-        lo = np.clip(np.searchsorted(GRID, g_now - self.max_change - 1e-9), 0, len(GRID) - 1)
-        hi = np.clip(
-            np.searchsorted(GRID, g_now + self.max_change + 1e-9, side="right"), 1, len(GRID)
-        )
+        lo, hi = self._box(g_now)
         first = np.stack(
             np.meshgrid(*(np.arange(a, b) for a, b in zip(lo, hi, strict=True)), indexing="ij"), -1
         ).reshape(-1, 3)
