@@ -1,17 +1,19 @@
 """Planner hit shares on more targets than the report's 100, to tell chance from difference.
 
     python benchmarks/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
-                                       [--models results/models]
+                                       [--models results/models] [--set NAME=VALUE ...]
 
 The learned model is the one `stepcast reproduce` fitted (``results/models/<robot>.json``); the
 targets are drawn as in the report (0.5-2 m, any heading, either foot), from ``--seed``. Prints, per
 method: hits, falls, other misses, steps, final error, and a 95 % Wilson interval of the hit share.
-Seed 1 is the report's; seed 11 chose the planner's tolerances.
+Seed 1 is the report's; seed 11 chose the planner's tolerances. ``--set`` changes a field of
+``PlannerConfig`` for both planners, for instance ``--set pair_tolerance=0.03``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -22,6 +24,7 @@ from rich.table import Table
 
 from stepcast.closed_loop import evaluate_planning, summarise_planning
 from stepcast.individuals import load_individual
+from stepcast.planner import PlannerConfig
 from stepcast.predictors import KinematicPredictor, load_model
 
 
@@ -39,7 +42,18 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=300)
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--models", type=Path, default=Path("results/models"))
+    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
+    fields = {f.name: f.type for f in dataclasses.fields(PlannerConfig)}
+    changes = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        if name not in fields or not value:
+            parser.error(
+                f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}"
+            )
+        changes[name] = int(value) if fields[name] in (int, "int") else float(value)
+    config = PlannerConfig(**changes)
     individual = load_individual(args.robot)
     predictors = {
         args.robot: {
@@ -48,9 +62,11 @@ def main() -> None:
         }
     }
     start = time.perf_counter()
-    rows = evaluate_planning(predictors, args.targets, args.seed)
+    rows = evaluate_planning(predictors, args.targets, args.seed, config=config)
     seconds = time.perf_counter() - start
-    table = Table(title=f"{args.robot}: {args.targets} targets, seed {args.seed} ({seconds:.0f} s)")
+    table = Table(
+        title=f"{args.robot}: {args.targets} targets, seed {args.seed}, {config} ({seconds:.0f} s)"
+    )
     for column in ("method", "hits", "95 % interval", "falls", "other misses", "steps (mean)"):
         table.add_column(column)
     table.add_column("position mean / p95")
@@ -67,7 +83,7 @@ def main() -> None:
             f"{np.mean([r['steps'] for r in mine]):.1f}",
             f"{s['position_mean_cm']:.2f} / {s['position_p95_cm']:.2f} cm",
         )
-    Console().print(table)
+    Console(width=120).print(table)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepcast.individuals import Individual
-from stepcast.planner import FootstepPlanner, check_target, naive_command
+from stepcast.planner import FootstepPlanner, PlannerConfig, check_target, naive_command
 from stepcast.step_transform import wrap_angle
 from stepcast.walker import FellError, Walker
 
@@ -135,10 +135,12 @@ def _walks(job: tuple) -> list[dict[str, object]]:
     from stepcast.individuals import load_individual
     from stepcast.planner import FootstepModel
 
-    robot, method, predictor, targets, legs, seed, seed_offset = job
+    robot, method, predictor, targets, legs, seed, seed_offset, config = job
     individual = load_individual(robot)
     planner = (
-        None if predictor is None else FootstepPlanner(FootstepModel(predictor, individual.gait))
+        None
+        if predictor is None
+        else FootstepPlanner(FootstepModel(predictor, individual.gait), config)
     )
     out = []
     for i, (target, leg) in enumerate(zip(targets, legs, strict=True), start=seed_offset):
@@ -160,12 +162,18 @@ def _walks(job: tuple) -> list[dict[str, object]]:
 
 
 def evaluate_planning(
-    predictors: dict[str, dict[str, object]], n_targets: int, seed: int, workers: int = 2
+    predictors: dict[str, dict[str, object]],
+    n_targets: int,
+    seed: int,
+    workers: int = 2,
+    config: PlannerConfig | None = None,
 ) -> list[dict[str, object]]:
     """Every method on the same ``n_targets`` random targets for each robot.
 
     Args:
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
+        config: the planners' settings (``PlannerConfig()`` when None); the naive controller has
+            none.
 
     Returns:
         One row per walk (robot, method, target, steps, errors [m, rad], hit, fell).
@@ -181,7 +189,9 @@ def evaluate_planning(
             # split each job in two so that both workers stay busy
             half = n_targets // 2
             for lo, hi in ((0, half), (half, n_targets)):
-                jobs.append((robot, method, predictor, targets[lo:hi], legs[lo:hi], seed, lo))
+                jobs.append(
+                    (robot, method, predictor, targets[lo:hi], legs[lo:hi], seed, lo, config)
+                )
     with ProcessPoolExecutor(max_workers=workers) as pool:
         results = list(pool.map(_walks, jobs))
     return [row for part in results for row in part]
