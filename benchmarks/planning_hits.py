@@ -53,6 +53,8 @@ def main() -> None:
                 f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}"
             )
         changes[name] = int(value) if fields[name] in (int, "int") else float(value)
+        if name.endswith("_yaw"):
+            changes[name] = math.radians(changes[name])  # given in degrees
     config = PlannerConfig(**changes)
     individual = load_individual(args.robot)
     predictors = {

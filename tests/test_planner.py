@@ -12,7 +12,6 @@ from stepcast.gait import GaitConfig
 from stepcast.individuals import ariane
 from stepcast.planner import (
     GRID,
-    YAW_WEIGHT,
     FootstepModel,
     FootstepPlanner,
     PlanningError,
@@ -56,7 +55,8 @@ def test_plans_respect_the_rate_limit_and_reach_the_target(model):
     steps = planner.plan(FEET, LEFT, np.zeros(3), target, RIGHT)
     assert steps[-1].final and steps[-1].leg == RIGHT
     miss = steps[-1].pose - target
-    assert np.linalg.norm(miss * [1.0, 1.0, YAW_WEIGHT]) <= planner.config.place_tolerance  # [m]
+    assert np.hypot(miss[0], miss[1]) <= planner.config.place_tolerance  # [m]
+    assert abs(miss[2]) <= planner.config.place_yaw  # [rad]
     commands = np.array([np.zeros(3)] + [s.command for s in steps])
     assert np.abs(np.diff(commands, axis=0)).max() <= model.max_change + 1e-9
     assert (np.abs(commands).sum(axis=1) <= model.command_limit + 1e-9).all()

@@ -235,7 +235,10 @@ class PlannedStep:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    place_tolerance: float = 0.004  # weighted error [m] under which a foot counts as placed
+    # a predicted footstep within both puts the foot on the target: the plan's final step
+    # (chosen on tuning seed 11 for fewer steps at no loss of hits; was 4 mm weighted, 1 rad = 10 cm)
+    place_tolerance: float = 0.008  # [m]
+    place_yaw: float = math.radians(3.0)  # [rad]
     approach: float = 0.03  # within this weighted error [m] the foot goes to its best place
     pair_tolerance: float = 0.01  # [m]: the other foot goes where the target foot can then finish
     max_steps: int = 150
@@ -280,11 +283,7 @@ class FootstepPlanner:
                 if err2 <= self.config.pair_tolerance:
                     return g2, _compose(support, p2), False
             if err <= self.config.approach:
-                return (
-                    g,
-                    _compose(support, p),
-                    leg == target_leg and err <= self.config.place_tolerance,
-                )
+                return g, _compose(support, p), leg == target_leg and self._placed(p, p_goal)
         # walk the stance toward the goal stance on a braking curve
         goals = (target, partner) if target_leg == LEFT else (partner, target)
         e = _relative(_stance2(feet[0], feet[1]), _stance2(*goals))
@@ -312,6 +311,12 @@ class FootstepPlanner:
             g = [math.copysign(abs(v) - share * r, v) for v, r in zip(g, room, strict=True)]
         g = np.array(g)
         return g, _compose(support, self.model.footstep(g, leg)), False
+
+    def _placed(self, p: NDArray[np.float64], goal: NDArray[np.float64]) -> bool:
+        """Whether a predicted footstep ``p`` puts the foot on ``goal`` (both support frame)."""
+        position = math.hypot(p[0] - goal[0], p[1] - goal[1])
+        yaw = abs((p[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+        return position <= self.config.place_tolerance and yaw <= self.config.place_yaw
 
     def plan(
         self,
