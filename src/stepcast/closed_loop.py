@@ -52,7 +52,13 @@ class Walk:
 
     @property
     def hit(self) -> bool:
-        return self.position_error <= HIT_POSITION and self.yaw_error <= HIT_YAW
+        return is_hit(self.position_error, self.yaw_error)
+
+
+def is_hit(position_error: float, yaw_error: float, position: float = HIT_POSITION) -> bool:
+    """Whether a final foot pose ``position_error`` [m] and ``yaw_error`` [rad] from the target
+    counts as a hit: within ``position`` and 5 degrees."""
+    return position_error <= position and yaw_error <= HIT_YAW
 
 
 def walk_to(
@@ -223,10 +229,7 @@ def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dic
                 "hit_share_within_cm": {
                     f"{cm:g}": float(
                         np.mean(
-                            [
-                                r["position_error"] <= cm / 100 and r["yaw_error"] <= HIT_YAW
-                                for r in mine
-                            ]
+                            [is_hit(r["position_error"], r["yaw_error"], cm / 100) for r in mine]
                         )
                     )
                     for cm in TIGHTER_CM

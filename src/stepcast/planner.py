@@ -314,9 +314,11 @@ class FootstepPlanner:
 
     def _placed(self, p: NDArray[np.float64], goal: NDArray[np.float64]) -> bool:
         """Whether a predicted footstep ``p`` puts the foot on ``goal`` (both support frame)."""
-        position = math.hypot(p[0] - goal[0], p[1] - goal[1])
-        yaw = abs((p[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
-        return position <= self.config.place_tolerance and yaw <= self.config.place_yaw
+        miss = _relative(goal, p)
+        return (
+            math.hypot(miss[0], miss[1]) <= self.config.place_tolerance
+            and abs(miss[2]) <= self.config.place_yaw
+        )
 
     def plan(
         self,

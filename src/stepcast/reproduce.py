@@ -413,7 +413,9 @@ def _report(folder: Path, config: ReproduceConfig, m: dict, times: dict[str, flo
                 f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
                 f"{r['yaw_mean_deg']:.2f} / {r['yaw_p95_deg']:.2f}° | {r['steps_median']:.0f} |"
             )
-    tighter = next(iter(next(iter(plan.values())).values()))["hit_share_within_cm"]
+    from stepcast.closed_loop import TIGHTER_CM
+
+    tighter = [f"{cm:g}" for cm in TIGHTER_CM]  # the keys of hit_share_within_cm
     lines += [
         "",
         "The same walks at tighter position tolerances (heading within 5 degrees):",
@@ -423,10 +425,9 @@ def _report(folder: Path, config: ReproduceConfig, m: dict, times: dict[str, flo
     ]
     for robot, methods in plan.items():
         for method, r in methods.items():
+            shares = (r["hit_share_within_cm"][cm] for cm in tighter)
             lines.append(
-                f"| {robot} | {method} | "
-                + " | ".join(f"{100 * v:.0f} %" for v in r["hit_share_within_cm"].values())
-                + " |"
+                f"| {robot} | {method} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |"
             )
     lines += [
         "",
