@@ -7,7 +7,8 @@ The learned model is the one `stepcast reproduce` fitted (``results/models/<robo
 targets are drawn as in the report (0.5-2 m, any heading, either foot), from ``--seed``. Prints, per
 method: hits, falls, other misses, steps, final error, and a 95 % Wilson interval of the hit share.
 Seed 1 is the report's; seed 11 chose the planner's tolerances. ``--set`` changes a field of
-``PlannerConfig`` for both planners, for instance ``--set pair_tolerance=0.03``.
+``PlannerConfig`` for both planners, for instance ``--set pair_tolerance=0.03`` (lengths in m,
+``place_yaw`` in degrees).
 """
 
 from __future__ import annotations
@@ -52,7 +53,10 @@ def main() -> None:
             parser.error(
                 f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}"
             )
-        changes[name] = int(value) if fields[name] in (int, "int") else float(value)
+        try:
+            changes[name] = int(value) if fields[name] in (int, "int") else float(value)
+        except ValueError:
+            parser.error(f"--set {item!r}: {value!r} is not a number")
         if name.endswith("_yaw"):
             changes[name] = math.radians(changes[name])  # given in degrees
     config = PlannerConfig(**changes)
