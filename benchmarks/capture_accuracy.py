@@ -17,9 +17,9 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.capture import CaptureConfig
-from stepcast.individuals import load_individual
-from stepcast.session import detection_report, walk_session
+from stepcast.robot.individuals import load_individual
+from stepcast.sim.capture import CaptureConfig
+from stepcast.sim.session import detection_report, walk_session
 
 
 def main() -> None:

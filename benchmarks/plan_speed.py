@@ -15,11 +15,12 @@ import time
 
 import numpy as np
 
-from stepcast.gait import GaitConfig
-from stepcast.individuals import ariane
-from stepcast.planner import FootstepModel, FootstepPlanner
-from stepcast.predictors import KinematicPredictor, LearnedPredictor
-from stepcast.walker import Walker
+from stepcast.gait.control import GaitConfig
+from stepcast.plan.footstep_model import FootstepModel
+from stepcast.plan.planner import FootstepPlanner
+from stepcast.predict import KinematicPredictor, LearnedPredictor
+from stepcast.robot.individuals import ariane
+from stepcast.sim.walker import Walker
 
 
 def main() -> None:

@@ -23,10 +23,10 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.closed_loop import evaluate_planning, summarise_planning
-from stepcast.individuals import load_individual
-from stepcast.planner import PlannerConfig
-from stepcast.predictors import KinematicPredictor, load_model
+from stepcast.plan.planner import PlannerConfig
+from stepcast.predict import KinematicPredictor, load_model
+from stepcast.report.planning import evaluate_planning, summarise_planning
+from stepcast.robot.individuals import load_individual
 
 
 def wilson(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:

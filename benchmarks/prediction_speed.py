@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from stepcast.gait import GaitConfig
-from stepcast.predictors import KinematicPredictor, LearnedPredictor
+from stepcast.gait.control import GaitConfig
+from stepcast.predict import KinematicPredictor, LearnedPredictor
 
 
 def main() -> None:

@@ -19,10 +19,10 @@ import time
 import mujoco
 import numpy as np
 
-from stepcast.commands import random_commands
-from stepcast.individuals import load_individual
-from stepcast.mjcf import ModelIndex, load_model
-from stepcast.simulator import SimulationConfig, simulate_session, standing_pose
+from stepcast.robot.individuals import load_individual
+from stepcast.sim.commands import random_commands
+from stepcast.sim.mjcf import ModelIndex, load_model
+from stepcast.sim.simulator import SimulationConfig, simulate_session, standing_pose
 
 
 def raw_physics(individual, setpoints: np.ndarray, sim: SimulationConfig) -> float:

@@ -14,10 +14,10 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.commands import random_commands
-from stepcast.individuals import load_individual
-from stepcast.session import truth_table
-from stepcast.simulator import SimulationConfig, simulate_session
+from stepcast.robot.individuals import load_individual
+from stepcast.sim.commands import random_commands
+from stepcast.sim.session import truth_table
+from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 
 def main() -> None:

@@ -16,9 +16,9 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.individuals import load_individual
-from stepcast.simulator import SimulationConfig, simulate_session
-from stepcast.truth import quat_yaw
+from stepcast.geometry import quat_yaw
+from stepcast.robot.individuals import load_individual
+from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 COMMANDS = {
     "forward": (1.0, 0.0, 0.0),

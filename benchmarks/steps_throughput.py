@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from stepcast.gait import GaitConfig
-from stepcast.groups import GroupMap
-from stepcast.individuals import load_individual
-from stepcast.recording import read_c3d
-from stepcast.session import C3D, GAIT_LOG, walk_session
-from stepcast.simulator import SimulationConfig
-from stepcast.steps import extract_steps
+from stepcast.gait.control import GaitConfig
+from stepcast.mocap.c3d import read_c3d
+from stepcast.mocap.groups import GroupMap
+from stepcast.mocap.steps import extract_steps
+from stepcast.robot.individuals import load_individual
+from stepcast.sim.session import C3D, GAIT_LOG, walk_session
+from stepcast.sim.simulator import SimulationConfig
 
 
 def main() -> None:

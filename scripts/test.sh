@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The tests (and lint), after installing whatever is missing.
+# The tests (and lint, and the stage layering contracts), after installing whatever is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/ruff check src tests benchmarks
 .venv/bin/ruff format --check src tests benchmarks
+.venv/bin/lint-imports
 .venv/bin/python -m pytest -q "$@"

@@ -31,3 +31,15 @@ def human_c3d() -> Path:
     if os.environ.get("CI"):
         pytest.fail(message)  # CI lays shared/ beside the clone: missing there is a real failure
     pytest.skip(message)
+
+
+@pytest.fixture(scope="session")
+def ariane_session(tmp_path_factory) -> Path:
+    """One minute of ariane's random walking, captured (seed 7): shared by every test that reads a
+    session, so that it is simulated once."""
+    from stepcast.robot.individuals import ariane
+    from stepcast.sim.session import walk_session
+
+    out = tmp_path_factory.mktemp("sessions") / "ariane-7"
+    walk_session(ariane(), minutes=1.0, seed=7, out=out)
+    return out

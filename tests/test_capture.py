@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from stepcast.capture import FIRST_FRAME, CaptureConfig, capture_markers, write_c3d
 from stepcast.errors import InvalidConfigError
-from stepcast.recording import read_c3d
-from stepcast.robot import marker_labels
+from stepcast.mocap.c3d import FIRST_FRAME, read_c3d, write_c3d
+from stepcast.robot.markers import marker_labels
+from stepcast.sim.capture import CaptureConfig, capture_markers
 
 
 def test_c3d_round_trip_within_float32(tmp_path, rng):

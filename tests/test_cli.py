@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from stepcast.cli import main
-from stepcast.session import C3D, GAIT_LOG, METADATA, TRUNK, TRUTH
+from stepcast.sim.session import C3D, GAIT_LOG, METADATA, TRUNK, TRUTH
 
 
 @pytest.fixture(scope="module")

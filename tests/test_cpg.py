@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stepcast.cpg import (
+from stepcast.gait.cpg import (
     LEFT,
     RIGHT,
     advance_phase,
@@ -9,8 +9,8 @@ from stepcast.cpg import (
     shortening_wave,
     support_leg,
     swing_wave,
-    wrap_phase,
 )
+from stepcast.geometry import wrap_angle
 
 EPS = 1e-9
 
@@ -39,11 +39,11 @@ def test_swing_wave_shape():
 
 
 def test_phase_wraps_and_advances():
-    assert wrap_phase(np.pi) == pytest.approx(-np.pi)
-    assert wrap_phase(-np.pi) == pytest.approx(-np.pi)
+    assert wrap_angle(np.pi) == pytest.approx(-np.pi)
+    assert wrap_angle(-np.pi) == pytest.approx(-np.pi)
     # one step per 1/f seconds is pi of phase
     assert advance_phase(0.0, step_frequency=2.0, dt=0.5) == pytest.approx(-np.pi)
-    np.testing.assert_allclose(leg_phases(0.3), [wrap_phase(0.3 + np.pi), 0.3])
+    np.testing.assert_allclose(leg_phases(0.3), [wrap_angle(0.3 + np.pi), 0.3])
 
 
 def test_support_passes_right_to_left_at_zero():

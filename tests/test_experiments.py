@@ -6,10 +6,13 @@ import pytest
 
 from stepcast.cli import main
 from stepcast.errors import StepcastError
-from stepcast.experiments import cross_validate, folds, residual_correlations, usable_steps
-from stepcast.gait import GaitConfig
-from stepcast.predictors import KinematicPredictor
-from stepcast.reproduce import ReproduceConfig, reproduce
+from stepcast.gait.control import GaitConfig
+from stepcast.plan.closed_loop import is_hit
+from stepcast.predict import KinematicPredictor
+from stepcast.predict.base import leg_angle_features, unmirror
+from stepcast.predict.validation import cross_validate, folds, step_arrays, usable_steps
+from stepcast.report.experiments import residual_correlations
+from stepcast.report.reproduce import ReproduceConfig, reproduce
 
 
 def synthetic_steps(rng, n=400, robot="ariane"):
@@ -49,11 +52,19 @@ def test_cross_validation_on_data_the_kinematics_made(rng):
     assert len(result["learned"][0]) == 400
 
 
-def test_residual_correlations_are_correlations(rng):
-    table = residual_correlations(synthetic_steps(rng), GaitConfig())
+def test_residual_correlations_are_those_of_the_least_squares_lines(rng):
+    steps = synthetic_steps(rng)
+    table = residual_correlations(steps, GaitConfig())
     assert set(table) == {"sagittal", "lateral", "yaw"}
-    assert all(-1 <= r <= 1 for row in table.values() for r in row.values())
     assert abs(table["sagittal"]["pitch"]) < 1e-9  # least squares: residuals orthogonal to x
+    # the lateral residual against the leg yaw, from an independent least-squares line
+    g, leg, q, _ = step_arrays(steps)
+    X = leg_angle_features(g, leg, GaitConfig())
+    y = unmirror(q, leg)[:, 1]
+    A = np.column_stack([X[:, 0], np.ones(len(X))])
+    residual = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    expected = np.corrcoef(residual, X[:, 2])[0, 1]
+    assert table["lateral"]["yaw"] == pytest.approx(expected, abs=1e-9)
 
 
 def test_missing_columns_and_too_few_steps(rng):
@@ -66,8 +77,8 @@ def test_missing_columns_and_too_few_steps(rng):
 @pytest.fixture(scope="module")
 def quick_results(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce") / "results"
-    metrics = reproduce(out, ReproduceConfig.quick(seed=3))
-    return out, metrics
+    results = reproduce(out, ReproduceConfig.quick(seed=3))
+    return out, results.metrics
 
 
 def test_reproduce_quick_writes_the_report(quick_results):
@@ -80,19 +91,43 @@ def test_reproduce_quick_writes_the_report(quick_results):
         "models/ariane.json",
         "figures/fig8_fitted_lines.png",
         "figures/fig9_working_spaces.png",
+        "figures/planning.png",
+        "planning.parquet",
     ):
         assert (out / name).is_file(), name
     assert json.loads((out / "metrics.json").read_text())["format"] == "stepcast-metrics/1"
     rows = {(r["data"], r["folds"]) for r in metrics["table"]}
     assert ("full set", "random") in rows and ("conny", "blocks") in rows
     assert "| stage | seconds |" in (out / "report.md").read_text()
+    html = (out / "report.html").read_text()  # markdown-it renders the tables and figures
+    assert html.count("<table>") >= 6 and '<img src="figures/fig8_fitted_lines.png"' in html
+    assert "<th>stage</th>" in html and "| stage |" not in html
 
 
-def test_same_seed_same_metrics_bit_for_bit(quick_results, tmp_path):
-    out, _ = quick_results
-    again = tmp_path / "again"
-    reproduce(again, ReproduceConfig.quick(seed=3))
-    assert (again / "metrics.json").read_bytes() == (out / "metrics.json").read_bytes()
+def test_metrics_are_what_the_run_returned(quick_results):
+    """metrics.json is the returned metrics, with no timings in it (determinism of the stages is
+    tested where it is cheap: a session walked twice, test_cli)."""
+    out, metrics = quick_results
+    assert json.loads((out / "metrics.json").read_text()) == json.loads(json.dumps(metrics))
+    assert "seconds" not in (out / "metrics.json").read_text()
+
+
+def test_planning_evaluation_rows_and_summary(quick_results):
+    """Every method walks the same targets; hits follow the errors; the summary counts the rows."""
+    out, metrics = quick_results
+    rows = pd.read_parquet(out / "planning.parquet")
+    assert len(rows) == 2 * 3 * 6  # robots x methods x targets
+    for _, walks in rows.groupby(["robot", "method"]):
+        assert sorted(walks["target"]) == list(range(6))
+    for _, walks in rows.groupby(["robot", "target"]):
+        assert walks["leg"].nunique() == 1  # the same target foot for every method
+    assert all(r.hit == is_hit(r.position_error, r.yaw_error) for r in rows.itertuples(index=False))
+    assert np.isinf(rows.loc[rows["fell"], "position_error"]).all()
+    summary = metrics["planning"]["summary"]
+    for (robot, method), walks in rows.groupby(["robot", "method"]):
+        s = summary[robot][method]
+        assert s["hit_share"] == pytest.approx(walks["hit"].mean())
+        assert s["falls"] == walks["fell"].sum()
 
 
 def test_fit_and_predict_cli(quick_results, tmp_path, capsys):

@@ -3,9 +3,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stepcast.cpg import LEFT, RIGHT, leg_phases
 from stepcast.errors import InvalidCommandError, InvalidConfigError
-from stepcast.gait import (
+from stepcast.gait.control import (
     GaitConfig,
     exchange_leg_poses,
     exchange_phase,
@@ -15,7 +14,8 @@ from stepcast.gait import (
     limit_rate,
     validate_command,
 )
-from stepcast.leg_interface import HIP_PITCH, HIP_ROLL, HIP_YAW, KNEE, PITCH, ROLL, YAW
+from stepcast.gait.cpg import LEFT, RIGHT, leg_phases
+from stepcast.gait.leg_interface import HIP_PITCH, HIP_ROLL, HIP_YAW, KNEE, PITCH, ROLL, YAW
 
 CONFIG = GaitConfig()
 

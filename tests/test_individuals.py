@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError
-from stepcast.individuals import Imperfections, ariane, conny, load_individual
-from stepcast.mjcf import build_mjcf, load_model
+from stepcast.robot.individuals import Imperfections, ariane, conny, load_individual
+from stepcast.sim.mjcf import build_mjcf, load_model
 
 
 def test_named_individuals_are_fixed_and_differ():

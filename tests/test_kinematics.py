@@ -2,10 +2,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from stepcast.cpg import LEGS
-from stepcast.individuals import Individual
-from stepcast.kinematics import feet_forward_kinematics, rot_x, rot_y, rot_z, yaw_of
-from stepcast.mjcf import ModelIndex, load_model
+from stepcast.gait.cpg import LEGS
+from stepcast.geometry import rot_x, rot_y, rot_z, yaw_of
+from stepcast.robot.individuals import Individual
+from stepcast.robot.kinematics import feet_forward_kinematics
+from stepcast.sim.mjcf import ModelIndex, load_model
 
 
 @pytest.fixture(scope="module")

@@ -1,15 +1,15 @@
 import numpy as np
 import pytest
 
-from stepcast.kinematics import leg_forward_kinematics
-from stepcast.leg_interface import (
+from stepcast.gait.leg_interface import (
     EXTENSION,
     HIP_PITCH,
     KNEE,
     joints_to_leg,
     leg_to_joints,
 )
-from stepcast.robot import NOMINAL
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import leg_forward_kinematics
 
 
 def random_leg_poses(rng: np.random.Generator, n: int) -> np.ndarray:

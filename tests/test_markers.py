@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from stepcast.errors import RecordingError
-from stepcast.groups import GroupIndex, GroupMap
-from stepcast.markers import centroid, circular_mean, fill_gaps, group_yaw
+from stepcast.mocap.groups import GroupIndex, GroupMap
+from stepcast.mocap.markers import centroid, circular_mean, fill_gaps, group_yaw
 
 
 def test_short_gaps_are_interpolated_long_ones_kept():

@@ -1,4 +1,5 @@
 import dataclasses
+import itertools
 import json
 import math
 
@@ -6,20 +7,18 @@ import numpy as np
 import pytest
 
 from stepcast.cli import main
-from stepcast.closed_loop import summarise_planning, walk_to
-from stepcast.cpg import LEFT, RIGHT
-from stepcast.gait import GaitConfig
-from stepcast.individuals import ariane
-from stepcast.planner import (
-    GRID,
-    FootstepModel,
-    FootstepPlanner,
-    PlanningError,
-    _compose,
-    check_target,
-    limit_command,
-)
-from stepcast.predictors import KinematicPredictor, LearnedPredictor, save_model
+from stepcast.errors import PlanningError
+from stepcast.gait.control import GaitConfig
+from stepcast.gait.cpg import LEFT, RIGHT
+from stepcast.geometry import compose as _compose
+from stepcast.plan.closed_loop import walk_to
+from stepcast.plan.footstep_model import GRID, FootstepModel
+from stepcast.plan.naive import limit_command
+from stepcast.plan.planner import FootstepPlanner, check_target
+from stepcast.predict import KinematicPredictor, LearnedPredictor, save_model
+from stepcast.report.planning import summarise_planning
+from stepcast.robot.individuals import ariane
+from stepcast.sim.walker import Walker
 
 GAIT = GaitConfig()
 FEET = np.array([[0.03, 0.086, 0.0], [0.03, -0.078, 0.0]])
@@ -102,11 +101,15 @@ def test_bad_targets(model):
 
 def test_closed_loop_walk_hits_a_target():
     planner = FootstepPlanner(FootstepModel(KinematicPredictor(GAIT), GAIT))
-    walk = walk_to(ariane(), planner, np.array([0.6, 0.2, 0.4]), LEFT, np.random.default_rng(1))
+    target = np.array([0.6, 0.2, 0.4])
+    walk = walk_to(Walker(ariane(), rng=np.random.default_rng(1)), planner, target, LEFT)
     assert not walk.fell and walk.final is not None
     assert walk.hit, (walk.position_error, walk.yaw_error)
-    naive = walk_to(ariane(), None, np.array([0.6, 0.2, 0.4]), LEFT, np.random.default_rng(1))
-    assert naive.steps > 0
+    # the walked footsteps are the measured landings: they alternate, as the gait does
+    legs = [leg for leg, *_ in walk.walked]
+    assert all(a != b for a, b in itertools.pairwise(legs))
+    naive = walk_to(Walker(ariane(), rng=np.random.default_rng(1)), None, target, LEFT)
+    assert not naive.fell and naive.position_error < 0.1  # it stops near the goal stance
 
 
 def test_plan_cli_and_its_errors(tmp_path, capsys, rng):

@@ -3,26 +3,25 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stepcast.cpg import LEFT, RIGHT
-from stepcast.errors import StepcastError
-from stepcast.gait import GaitConfig, exchange_leg_poses
-from stepcast.kinematics import feet_forward_kinematics, rot_y, yaw_of
-from stepcast.leg_interface import leg_to_joints
-from stepcast.predictors import (
+from stepcast.errors import ModelFileError, NotFittedError, StepcastError
+from stepcast.gait.control import GaitConfig, exchange_leg_poses
+from stepcast.gait.cpg import LEFT, RIGHT
+from stepcast.gait.leg_interface import leg_to_joints
+from stepcast.geometry import rot_y, yaw_of
+from stepcast.predict import (
     CommandedPredictor,
     KinematicPredictor,
     LearnedPredictor,
     LinearFootstepModel,
-    ModelFileError,
-    NotFittedError,
     ScaledCommandPredictor,
-    errors,
     leg_angle_features,
     load_model,
     save_model,
 )
+from stepcast.predict.base import footstep_errors as errors
+from stepcast.robot.kinematics import feet_forward_kinematics
+from stepcast.robot.markers import foot_centroid_offset
 from stepcast.step_transform import step_transform
-from stepcast.truth import foot_centroid_offset
 
 GAIT = GaitConfig()
 
@@ -73,14 +72,15 @@ def test_fitted_lines_equal_least_squares(rng):
     assert model.score(X, y) > 0.99
 
 
-def test_swing_and_difference_features_give_the_same_fit(rng):
-    """At the exchange, the two legs' angles are affine in each other: the choice cannot matter."""
+def test_support_leg_angles_are_affine_in_the_stepping_leg_s(rng):
+    """Why the lines take the stepping leg's angle alone: at the exchange the support leg's angle
+    (and so swing minus support) is an affine function of it, so it adds nothing to a line."""
     g, leg = random_commands(rng)
     X = leg_angle_features(g, leg, GAIT)
-    y = rng.normal(0, 1, (len(g), 3)) + X[:, :3]
-    swing = LinearFootstepModel("swing").fit(X, y).predict(X)
-    difference = LinearFootstepModel("difference").fit(X, y).predict(X)
-    np.testing.assert_allclose(swing, difference, atol=1e-9)
+    for angle in range(3):
+        A = np.column_stack([X[:, angle], np.ones(len(X))])
+        _, residual, *_ = np.linalg.lstsq(A, X[:, 3 + angle], rcond=None)
+        assert residual.sum() < 1e-20 * len(X)  # exact up to rounding
 
 
 def test_learned_predictor_recovers_the_kinematics_it_is_trained_on(rng):

@@ -7,13 +7,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stepcast import recording as recording_module
-from stepcast.capture import write_c3d
 from stepcast.cli import main
 from stepcast.errors import RecordingError
-from stepcast.groups import GroupMap
-from stepcast.recording import read_c3d
-from stepcast.steps import extract_steps, pair_with_gait_log
+from stepcast.mocap import c3d as recording_module
+from stepcast.mocap.c3d import read_c3d, write_c3d
+from stepcast.mocap.groups import GroupMap
+from stepcast.mocap.steps import extract_steps, pair_with_gait_log
 
 
 @pytest.fixture

@@ -5,9 +5,10 @@ import pytest
 from PIL import Image
 
 from stepcast.cli import main
-from stepcast.individuals import ariane
-from stepcast.render import RenderError, render_picture, render_session
-from stepcast.session import walk_session
+from stepcast.errors import RenderError
+from stepcast.robot.individuals import ariane
+from stepcast.sim.render import render_picture, render_session
+from stepcast.sim.session import walk_session
 
 
 def test_picture_shows_the_robot(tmp_path):

@@ -3,12 +3,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stepcast.cpg import LEFT, RIGHT
 from stepcast.errors import InvalidCommandError, InvalidConfigError
-from stepcast.gait import GaitConfig
-from stepcast.individuals import ariane
-from stepcast.session import truth_table
-from stepcast.simulator import SimulationConfig, simulate_session
+from stepcast.gait.control import GaitConfig
+from stepcast.gait.cpg import LEFT, RIGHT
+from stepcast.robot.individuals import ariane
+from stepcast.sim.session import truth_table
+from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 SIM = SimulationConfig()
 

@@ -3,7 +3,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from stepcast.step_transform import inverse_step_transform, relative_pose, rotate, step_transform
+from stepcast.geometry import relative_pose, rotate
+from stepcast.step_transform import inverse_step_transform, step_transform
 
 footsteps = arrays(
     np.float64,

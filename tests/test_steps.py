@@ -4,15 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
 
 from stepcast.cli import main
-from stepcast.cpg import LEFT, RIGHT
-from stepcast.groups import GroupMap
-from stepcast.individuals import ariane
-from stepcast.recording import Recording, read_c3d
-from stepcast.session import detection_report, session_steps, walk_session
-from stepcast.steps import StepDetector, detect_steps, extract_steps, trajectories
+from stepcast.gait.cpg import LEFT, RIGHT
+from stepcast.mocap.c3d import Recording, read_c3d
+from stepcast.mocap.groups import GroupMap
+from stepcast.mocap.steps import StepDetector, detect_steps, extract_steps, trajectories
+from stepcast.sim.session import detection_report, session_steps
 
 ROOT = Path(__file__).resolve().parents[1]
 HUMAN_DETECTOR = StepDetector(threshold=0.05, velocity_weight=0.05, lookback=0.2)
@@ -23,7 +21,7 @@ def synthetic_walk(n_steps: int = 12, rate: float = 100.0, period: int = 30):
     layout = {
         name: np.asarray(pos)
         for name, (_, _, pos) in __import__(
-            "stepcast.robot", fromlist=["MARKER_GROUPS"]
+            "stepcast.robot.markers", fromlist=["MARKER_GROUPS"]
         ).MARKER_GROUPS.items()
     }
     n = (n_steps + 2) * period
@@ -45,7 +43,7 @@ def synthetic_walk(n_steps: int = 12, rate: float = 100.0, period: int = 30):
     points[:, 4:7] = np.stack([hip_x, 0 * hip_x, 0.3 + 0 * hip_x], -1)[:, None] + layout["hip"]
     points[:, 7:10] = feet[:, 0][:, None] + layout["left_foot"]
     points[:, 10:13] = feet[:, 1][:, None] + layout["right_foot"]
-    from stepcast.robot import marker_labels
+    from stepcast.robot.markers import marker_labels
 
     rec = Recording(tuple(marker_labels()), rate, 2, points, "mm", source="synthetic")
     return rec, landings
@@ -63,7 +61,7 @@ def test_detects_every_known_landing_at_its_frame():
 
 def test_footsteps_of_the_known_walk():
     """A step-to walk: the left foot leads by 0.1 m, the right joins it; hips 0.12 m apart."""
-    from stepcast.robot import MARKER_GROUPS
+    from stepcast.robot.markers import MARKER_GROUPS
 
     rec, _ = synthetic_walk()
     steps = extract_steps(rec, GroupMap.stepcast().resolve(rec))
@@ -94,13 +92,6 @@ def test_no_step_across_invalid_frames():
     )
     assert not np.any(np.abs(frames - land) <= 3)
     assert len(frames) == len(landings) - 1
-
-
-@pytest.fixture(scope="module")
-def ariane_session(tmp_path_factory):
-    out = tmp_path_factory.mktemp("mocap") / "ariane-7"
-    walk_session(ariane(), minutes=1.0, seed=7, out=out)
-    return out
 
 
 def test_detection_against_ground_truth(ariane_session):

@@ -1,6 +1,7 @@
 import numpy as np
 
-from stepcast.truth import quat_yaw, touchdown_ticks, touchdowns
+from stepcast.geometry import quat_yaw
+from stepcast.sim.truth import touchdown_ticks, touchdowns
 
 
 def test_touchdowns_of_a_known_contact_signal():

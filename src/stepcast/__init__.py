@@ -1,5 +1,22 @@
-"""stepcast: footstep prediction and planning for CPG-walking humanoid robots."""
+"""stepcast: footstep prediction and planning for CPG-walking humanoid robots.
 
+The main entry points, one per stage (imported on first use, so that ``import stepcast`` stays
+light and the motion-capture stage never loads MuJoCo)::
+
+    import stepcast
+
+    robot = stepcast.load_individual("ariane")
+    stepcast.walk_session(robot, minutes=1, seed=1, out="sessions/ariane-1")
+    steps = stepcast.session_steps("sessions/ariane-1")
+    model = stepcast.fit_predictor(steps, robot)
+    p = model.predictor.footsteps([[0.5, 0.0, 0.2]], ["left"])  # (x, y, yaw) in the support foot
+
+Layers, each importing only those below it: ``report`` > ``plan`` | ``sim`` > ``predict`` >
+``mocap`` > ``robot`` > ``gait``; ``geometry``, ``step_transform``, ``errors`` and ``atomic`` serve
+them all, and ``cli`` sits on top.
+"""
+
+import importlib
 import os
 from importlib.metadata import PackageNotFoundError, version
 
@@ -15,4 +32,39 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0"
 
-__all__ = ["__version__"]
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "GaitConfig": "stepcast.gait.control",
+    "Individual": "stepcast.robot.individuals",
+    "load_individual": "stepcast.robot.individuals",
+    "simulate_session": "stepcast.sim.simulator",
+    "walk_session": "stepcast.sim.session",
+    "session_steps": "stepcast.sim.session",
+    "Walker": "stepcast.sim.walker",
+    "read_c3d": "stepcast.mocap.c3d",
+    "GroupMap": "stepcast.mocap.groups",
+    "StepDetector": "stepcast.mocap.steps",
+    "extract_steps": "stepcast.mocap.steps",
+    "recording_steps": "stepcast.mocap.steps",
+    "KinematicPredictor": "stepcast.predict.kinematic",
+    "LearnedPredictor": "stepcast.predict.linear",
+    "fit_predictor": "stepcast.predict.fit",
+    "load_model": "stepcast.predict.model_file",
+    "FootstepModel": "stepcast.plan.footstep_model",
+    "FootstepPlanner": "stepcast.plan.planner",
+    "walk_to": "stepcast.plan.closed_loop",
+    "reproduce": "stepcast.report.reproduce",
+    "StepcastError": "stepcast.errors",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str) -> object:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'stepcast' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

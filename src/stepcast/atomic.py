@@ -62,5 +62,6 @@ def _umask() -> int:
 
 
 def write_json(path: Path, data: object) -> None:
-    """Write ``data`` as indented, key-sorted JSON (the same data give the same bytes)."""
-    Path(path).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    """Write ``data`` as indented, key-sorted JSON (the same data give the same bytes), atomically."""
+    with atomic_file(Path(path)) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")

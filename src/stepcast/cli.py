@@ -123,12 +123,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="robot (name or .toml) whose gait config c the model is for; "
         "default: the steps table's robot",
     )
-    fit.add_argument(
-        "--feature",
-        choices=("swing", "difference"),
-        default="swing",
-        help="leg angle of each line: the stepping leg's, or stepping minus support",
-    )
 
     predict = sub.add_parser("predict", help="print the next footstep for a command")
     predict.add_argument("--model", type=Path, required=True, help="model file from 'stepcast fit'")
@@ -197,10 +191,10 @@ def _progress_bar(description: str):
 def _walk(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from stepcast.capture import CaptureConfig
-    from stepcast.individuals import load_individual
-    from stepcast.session import walk_session
-    from stepcast.simulator import SimulationConfig
+    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.capture import CaptureConfig
+    from stepcast.sim.session import walk_session
+    from stepcast.sim.simulator import SimulationConfig
 
     sim = SimulationConfig(
         physics_dt=args.physics_dt, gait_dt=1.0 / args.gait_rate, capture_rate=args.capture_rate
@@ -238,11 +232,9 @@ def _steps(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from stepcast.atomic import atomic_file
-    from stepcast.groups import GroupMap
-    from stepcast.individuals import load_individual
-    from stepcast.recording import read_c3d
-    from stepcast.session import session_steps
-    from stepcast.steps import StepDetector, extract_steps
+    from stepcast.mocap.steps import StepDetector, recording_steps
+    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.session import session_steps
 
     settings = {
         "threshold": args.threshold,
@@ -262,60 +254,26 @@ def _steps(args: argparse.Namespace) -> int:
         raise StepcastError("give one C3D file, or any number of session directories")
     if not files and (args.groups or args.gait_log):
         raise StepcastError("--groups and --gait-log go with a C3D file, not session directories")
-    tables = []
     if files:
-        recording = read_c3d(files[0])
-        groups = (GroupMap.from_toml(args.groups) if args.groups else GroupMap.stepcast()).resolve(
-            recording
-        )
-        gait_log = _read_gait_log(args.gait_log) if args.gait_log else None
         gait = load_individual(args.robot).gait if args.robot else None
-        table = extract_steps(recording, groups, detector, gait_log, gait)
-        table.insert(0, "session", files[0].stem)
-        table.insert(0, "robot", args.robot or "")
-        tables.append(table)
+        steps = recording_steps(
+            files[0], args.groups, args.gait_log, gait, detector, robot=args.robot or ""
+        )
     else:
-        for directory in args.inputs:
-            tables.append(session_steps(directory, detector))
-    steps = pd.concat(tables, ignore_index=True)
+        steps = pd.concat([session_steps(d, detector) for d in args.inputs], ignore_index=True)
     with atomic_file(args.out) as tmp:
         steps.to_parquet(tmp, index=False)
     Console(stderr=True).print(f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}")
     return 0
 
 
-def _read_gait_log(path: Path):
-    import pandas as pd
-
-    from stepcast.errors import RecordingError
-
-    try:
-        if path.suffix.lower() == ".csv":
-            return pd.read_csv(path)
-        return pd.read_parquet(path)
-    except FileNotFoundError:
-        raise RecordingError(f"gait log {str(path)!r} does not exist") from None
-    except Exception as exc:  # pandas and pyarrow raise many kinds for unreadable files
-        raise RecordingError(f"gait log {str(path)!r} is not readable: {exc}") from None
-
-
 def _fit(args: argparse.Namespace) -> int:
-    import pandas as pd
+    from stepcast.mocap.steps import read_table
+    from stepcast.predict.fit import fit_predictor
+    from stepcast.predict.validation import usable_steps
+    from stepcast.robot.individuals import load_individual
 
-    from stepcast.experiments import arrays, cross_validate, summary, usable_steps
-    from stepcast.individuals import load_individual
-    from stepcast.predictors import LearnedPredictor, LinearFootstepModel, save_model
-    from stepcast.recording import RecordingError
-
-    try:
-        table = pd.read_parquet(args.steps)
-    except FileNotFoundError:
-        raise RecordingError(f"steps table {str(args.steps)!r} does not exist") from None
-    except Exception as exc:  # pyarrow raises many kinds for unreadable files
-        raise RecordingError(
-            f"steps table {str(args.steps)!r} is not readable Parquet: {exc}"
-        ) from None
-    steps = usable_steps(table)
+    steps = usable_steps(read_table(args.steps, "steps table"))
     robots = sorted(steps["robot"].astype(str).unique())
     if args.robot is None and len(robots) != 1:
         raise StepcastError(
@@ -323,24 +281,11 @@ def _fit(args: argparse.Namespace) -> int:
             "name the one whose configuration c the model is for with --robot"
         )
     individual = load_individual(args.robot or robots[0])
-    if individual.name in robots:  # a named robot's own steps; a robot file fits all of them
-        steps = steps[steps["robot"] == individual.name]
-    g, leg, q, _ = arrays(steps)
-    learned = LearnedPredictor(individual.gait, LinearFootstepModel(args.feature)).fit(g, leg, q)
-    provenance = {
-        "robot": individual.name,
-        "steps": len(steps),
-        "source": str(args.steps),
-        "sessions": sorted(steps["session"].astype(str).unique()),
-    }
-    if len(steps) >= 8:
-        provenance["cv_blocks"] = summary(
-            cross_validate(steps, individual.gait, 4, "blocks", np.random.default_rng(0))["learned"]
-        )
-    save_model(args.out, learned, provenance)
-    m = learned.model
+    fitted = fit_predictor(steps, individual, source=str(args.steps))
+    fitted.save(args.out)
+    m = fitted.predictor.model
     print(
-        f"fitted on {len(steps)} steps of {individual.name}: "
+        f"fitted on {fitted.steps} steps of {individual.name}: "
         + ", ".join(
             f"{a} = {m.coef_[i]:.4g} x + {m.intercept_[i]:.4g} (sigma {m.residual_std_[i]:.3g})"
             for i, a in enumerate(("sagittal", "lateral", "yaw"))
@@ -351,8 +296,8 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _predict(args: argparse.Namespace) -> int:
-    from stepcast.individuals import load_individual
-    from stepcast.predictors import load_model
+    from stepcast.predict.model_file import load_model
+    from stepcast.robot.individuals import load_individual
 
     gait = load_individual(args.robot).gait if args.robot else None
     predictor = load_model(args.model, gait)
@@ -373,7 +318,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from stepcast.reproduce import ReproduceConfig, reproduce
+    from stepcast.report.reproduce import ReproduceConfig, reproduce
 
     config = ReproduceConfig.quick(args.seed) if args.quick else ReproduceConfig(seed=args.seed)
     if args.minutes is not None:
@@ -391,8 +336,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             else:
                 bar.update(tasks[stage], completed=1, description=f"{stage} [green]done")
 
-        metrics = reproduce(args.out, config, report)
-    rows = [r for r in metrics["table"] if r["folds"] in ("random", "transfer")]
+        results = reproduce(args.out, config, report)
+    rows = [r for r in results.metrics["table"] if r["folds"] in ("random", "transfer")]
     for row in rows:
         k, lr = row["kinematic"]["position_mean_cm"], row["learned"]["position_mean_cm"]
         console.print(f"{row['data']:<50} kinematic {k:5.2f} cm   learned {lr:5.2f} cm")
@@ -401,111 +346,42 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    import json
     import math
 
-    from stepcast.atomic import atomic_directory
-    from stepcast.closed_loop import walk_to
-    from stepcast.cpg import LEGS
-    from stepcast.individuals import load_individual
-    from stepcast.planner import FootstepModel, FootstepPlanner, check_target
-    from stepcast.predictors import KinematicPredictor, load_model
-    from stepcast.walker import Walker
+    from stepcast.gait.cpg import LEGS
+    from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW
+    from stepcast.predict.kinematic import KinematicPredictor
+    from stepcast.predict.model_file import load_model
+    from stepcast.report.planning import plan_and_walk, write_walk
+    from stepcast.robot.individuals import load_individual
 
     individual = load_individual(args.robot)
-    leg = LEGS.index(args.foot)
     predictor = (
         load_model(args.model, individual.gait)
         if args.model
         else KinematicPredictor(individual.gait)
     )
-    check_target(args.target, Walker(individual).feet(), leg)  # before any work: NaN, own footprint
-    planner = FootstepPlanner(FootstepModel(predictor, individual.gait))
+    leg = LEGS.index(args.foot)
     start = time.perf_counter()
-    walk = walk_to(
-        individual, planner, np.array(args.target), leg, np.random.default_rng(args.seed)
-    )
+    walk = plan_and_walk(individual, predictor, np.array(args.target), leg, args.seed)
     wall = time.perf_counter() - start
-    with atomic_directory(args.out) as tmp:
-        doc = {
-            "robot": individual.name,
-            "model": str(args.model) if args.model else "kinematic",
-            "target": {
-                "x": args.target[0],
-                "y": args.target[1],
-                "yaw": args.target[2],
-                "foot": args.foot,
-            },
-            "first_plan": [
-                dict(zip(("leg", "x", "y", "yaw"), (LEGS[s[0]], *s[1:]), strict=True))
-                for s in walk.first_plan
-            ],
-            "walked": [
-                dict(zip(("leg", "x", "y", "yaw"), (LEGS[s[0]], *s[1:]), strict=True))
-                for s in walk.walked
-            ],
-            "steps": walk.steps,
-            "fell": walk.fell,
-            "final_position_error_m": None if walk.final is None else walk.position_error,
-            "final_yaw_error_rad": None if walk.final is None else walk.yaw_error,
-            "hit": walk.hit,
-        }
-        (tmp / "plan.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        _plot_plan(walk, tmp / "plan.png")
+    about = {"robot": individual.name, "model": str(args.model) if args.model else "kinematic"}
+    write_walk(args.out, walk, about)
     if walk.fell:
         print(f"the robot fell after {walk.steps} steps; see {args.out / 'plan.json'}")
         return 1
     print(
-        f"{args.foot} foot landed {100 * walk.position_error:.2f} cm and {math.degrees(walk.yaw_error):.2f} deg "
-        f"from the target after {walk.steps} steps ({'hit' if walk.hit else 'miss'}: 3.35 cm, 5 deg) "
-        f"in {wall:.1f} s -> {args.out}"
+        f"{args.foot} foot landed {100 * walk.position_error:.2f} cm and "
+        f"{math.degrees(walk.yaw_error):.2f} deg from the target after {walk.steps} steps "
+        f"({'hit' if walk.hit else 'miss'}: {100 * HIT_POSITION:g} cm, "
+        f"{math.degrees(HIT_YAW):g} deg) in {wall:.1f} s -> {args.out}"
     )
     return 0
 
 
-def _plot_plan(walk, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from stepcast.figures import save
-
-    fig, ax = plt.subplots(figsize=(7, 6))
-    colours = ("tab:blue", "tab:orange")
-    for points, marker, label in (
-        (walk.first_plan, "x", "first plan"),
-        (walk.walked, "o", "walked"),
-    ):
-        for leg in (0, 1):
-            mine = [p for p in points if p[0] == leg]
-            if mine:
-                xy = np.array([p[1:3] for p in mine])
-                ax.plot(
-                    xy[:, 0],
-                    xy[:, 1],
-                    marker,
-                    ms=4,
-                    color=colours[leg],
-                    alpha=0.8,
-                    label=f"{label}, {('left', 'right')[leg]}",
-                    mfc="none" if marker == "o" else None,
-                )
-    tx, ty, tyaw = walk.target
-    ax.add_patch(
-        plt.Circle((tx, ty), 0.0335, color="green", alpha=0.3, label="target (tennis ball)")
-    )
-    ax.arrow(tx, ty, 0.08 * np.cos(tyaw), 0.08 * np.sin(tyaw), width=0.005, color="green")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.legend(fontsize=7)
-    save(fig, path)
-
-
 def _render(args: argparse.Namespace) -> int:
-    from stepcast.individuals import load_individual
-    from stepcast.render import render_picture, render_session
+    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.render import render_picture, render_session
 
     if args.session is not None:
         out = render_session(args.session, args.out, seconds=args.seconds or 10.0)

@@ -1,10 +1,10 @@
-"""One exception tree for every error a user can cause."""
+"""One exception tree for every error a user can cause; the CLI prints any of them as one line."""
 
 from __future__ import annotations
 
 
 class StepcastError(Exception):
-    """Base of every error stepcast raises on purpose; the CLI prints it as one line."""
+    """Base of every error stepcast raises on purpose."""
 
 
 class InvalidCommandError(StepcastError, ValueError):
@@ -23,5 +23,33 @@ class RobotFileError(StepcastError, ValueError):
     """A robot TOML file that cannot be read or has invalid content."""
 
 
+class ModelNameError(StepcastError, LookupError):
+    """A name (joint, body, site, sensor, actuator) that the MuJoCo model does not have."""
+
+
 class RecordingError(StepcastError, ValueError):
-    """A motion-capture recording that cannot be read or used."""
+    """A motion-capture recording, gait log or steps table that cannot be read or used."""
+
+
+class NotFittedError(StepcastError, AttributeError):
+    """An estimator was used before ``fit`` (like scikit-learn's ``NotFittedError``)."""
+
+
+class FitError(StepcastError, ValueError):
+    """Data that cannot determine a model: too few steps, or no variation in an input."""
+
+
+class ModelFileError(StepcastError, ValueError):
+    """A model file that cannot be read, or that does not fit the robot."""
+
+
+class PlanningError(StepcastError, ValueError):
+    """A target the planner cannot or must not walk to."""
+
+
+class FellError(StepcastError, RuntimeError):
+    """The robot fell (or stopped stepping) while walking a plan."""
+
+
+class RenderError(StepcastError):
+    """Offscreen rendering is not available or failed."""

@@ -14,17 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-
-def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
-    """Wrap angles into [-pi, pi)."""
-    return np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2 * np.pi) - np.pi
-
-
-def rotate(xy: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
-    """Rotate 2-D vectors shape (..., 2) counter-clockwise by ``angle`` [rad] (broadcast)."""
-    v = np.asarray(xy, dtype=np.float64)
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
+from stepcast.geometry import rotate
 
 
 def step_transform(q: ArrayLike) -> NDArray[np.float64]:
@@ -45,14 +35,3 @@ def inverse_step_transform(p: ArrayLike) -> NDArray[np.float64]:
     q[..., :2] = rotate(p[..., :2], -theta)
     q[..., 2] = theta
     return q
-
-
-def relative_pose(
-    xy_from: ArrayLike, yaw_from: ArrayLike, xy_to: ArrayLike, yaw_to: ArrayLike
-) -> NDArray[np.float64]:
-    """Pose of ``to`` in the frame of ``from``, shape (..., 3): (x [m], y [m], yaw [rad])."""
-    d = np.asarray(xy_to, dtype=np.float64) - np.asarray(xy_from, dtype=np.float64)
-    out = np.empty((*d.shape[:-1], 3))
-    out[..., :2] = rotate(d, -np.asarray(yaw_from, dtype=np.float64))
-    out[..., 2] = wrap_angle(np.asarray(yaw_to) - np.asarray(yaw_from))
-    return out

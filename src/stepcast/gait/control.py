@@ -1,0 +1,256 @@
+"""Omnidirectional gait control and the gait chain g, phi -> leg poses -> joints (DESIGN 3.3-3.4).
+
+The gait command ``g`` has shape (..., 3) with components ``COMMAND_FIELDS`` (sagittal, lateral,
+turn), each in [-1, 1]. The paper names them g_y, g_x and g_z; ``docs/conventions.md`` maps names to
+the paper's symbols.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stepcast.errors import InvalidCommandError, InvalidConfigError
+from stepcast.gait.cpg import LEFT, OUTWARD_SIGN, RIGHT, leg_phases, shortening_wave, swing_wave
+from stepcast.gait.leg_interface import (
+    EXTENSION,
+    FOOT_PITCH,
+    FOOT_ROLL,
+    PITCH,
+    ROLL,
+    YAW,
+    leg_to_joints,
+)
+
+COMMAND_FIELDS: tuple[str, ...] = ("sagittal", "lateral", "turn")
+SAGITTAL, LATERAL, TURN = range(3)
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Everything that shapes the CPG walk; one instance per robot (the paper's vector c and more).
+
+    Angles in [rad], frequencies in [steps/s], extensions as the relative shortening eta in [1].
+    The defaults were tuned in simulation for the KidSize robots of ``stepcast.robot.dimensions``: stability
+    terms by a random search that minimised falls in random-command sessions (tuning seeds
+    101-104, kept apart from the seeds that are reported), gains for the step sizes of
+    ``docs/gait.md``.
+    """
+
+    #: f: steps per second; one step is pi of gait phase (paper eq. 2).
+    step_frequency: float = 3.53
+    #: c_sagittal: leg pitch amplitude at |g_sagittal| = 1 [rad] (paper eq. 6).
+    sagittal_gain: float = 0.22
+    #: c_lateral: leg roll amplitude and outward offset at |g_lateral| = 1 [rad] (paper eq. 5).
+    lateral_gain: float = 0.1
+    #: c_turn: leg yaw amplitude and outward offset at |g_turn| = 1 [rad] (paper eq. 7).
+    turn_gain: float = 0.16
+    #: Halt pose: leg shortening eta of both legs at rest (slightly bent knees).
+    halt_extension: float = 0.05
+    #: Halt pose: outward leg roll of each leg at rest, added to the hip spacing [rad].
+    halt_leg_roll: float = 0.014
+    #: Swing leg lift: extra shortening at Pw = +1 (paper's Pw > 0 half).
+    lift_extension: float = 0.09
+    #: Support leg push: lengthening at Pw = -1 (the smaller, negative half of Pw).
+    push_extension: float = 0.032
+    #: Lateral weight shift: roll of both legs, in phase with lifting, moving the trunk over the
+    #: support foot [rad].
+    weight_shift: float = 0.115
+    #: Phase lead of the weight shift over the lift, so that the trunk is on its way over the
+    #: support foot before the swing foot leaves the ground [rad of gait phase].
+    weight_shift_lead: float = 0.254
+    #: Forward trunk lean; legs and soles are pitched by -lean so that the soles stay level [rad].
+    trunk_lean: float = 0.084
+    #: Largest change of any command component per second [1/s] (1/s fell in a prototype).
+    command_rate_limit: float = 0.5
+
+    def __post_init__(self) -> None:
+        limits = {
+            "step_frequency": (0.2, 6.0),
+            "sagittal_gain": (0.0, 0.6),
+            "lateral_gain": (0.0, 0.4),
+            "turn_gain": (0.0, 0.6),
+            "halt_extension": (0.0, 0.5),
+            "halt_leg_roll": (-0.2, 0.3),
+            "lift_extension": (0.0, 0.4),
+            "push_extension": (0.0, 0.2),
+            "weight_shift": (0.0, 0.4),
+            "weight_shift_lead": (-1.5, 1.5),
+            "trunk_lean": (-0.3, 0.5),
+            "command_rate_limit": (0.01, 100.0),
+        }
+        for name, (low, high) in limits.items():
+            value = getattr(self, name)
+            if not (
+                isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
+            ):
+                raise InvalidConfigError(
+                    f"gait config {name}={value!r} is out of range; valid: {low} to {high}"
+                )
+        if self.halt_extension + self.lift_extension >= 0.9:
+            raise InvalidConfigError(
+                "gait config halt_extension + lift_extension must stay below 0.9 (a straight "
+                f"knee at 1.0); got {self.halt_extension + self.lift_extension:g}"
+            )
+        if self.push_extension > self.halt_extension:
+            raise InvalidConfigError(
+                f"gait config push_extension={self.push_extension:g} exceeds halt_extension="
+                f"{self.halt_extension:g}: the support leg cannot extend past straight"
+            )
+
+    @property
+    def gains(self) -> NDArray[np.float64]:
+        """The configuration vector c = (c_sagittal, c_lateral, c_turn), in [rad]."""
+        return np.array([self.sagittal_gain, self.lateral_gain, self.turn_gain])
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, object]) -> GaitConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise InvalidConfigError(
+                f"unknown gait config field(s) {', '.join(unknown)}; valid: {', '.join(sorted(known))}"
+            )
+        return cls(**data)  # type: ignore[arg-type]
+
+
+def validate_command(g: ArrayLike) -> NDArray[np.float64]:
+    """Return ``g`` as a float array of shape (..., 3), or raise if any component leaves [-1, 1]."""
+    arr = np.asarray(g, dtype=np.float64)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise InvalidCommandError(
+            f"gait command must have 3 components (sagittal, lateral, turn); got shape {arr.shape}"
+        )
+    bad = ~np.isfinite(arr) | (np.abs(arr) > 1.0)
+    if bad.any():
+        index = np.argwhere(bad)[0]
+        raise InvalidCommandError(
+            f"gait command {COMMAND_FIELDS[index[-1]]}={float(arr[tuple(index)])!r} is outside [-1, 1]"
+        )
+    return arr
+
+
+def leg_poses(
+    g: ArrayLike, phi: ArrayLike, config: GaitConfig, activity: ArrayLike = 1.0
+) -> NDArray[np.float64]:
+    """Abstract leg poses of both legs for command ``g`` at gait phase ``phi`` (paper eqs. 5-7).
+
+    Args:
+        g: shape (..., 3), components in [-1, 1].
+        phi: gait phase, shape broadcastable with ``g[..., 0]``, in [rad].
+        config: the gait configuration.
+        activity: in [0, 1], broadcastable like ``phi``: scales the rhythmic terms (lift, push,
+            weight shift) so that the gait starts and stops smoothly; 0 is the halt pose.
+
+    Returns:
+        Leg poses, shape (..., 2, 6): legs in ``cpg.LEGS`` order, fields ``LEG_POSE_FIELDS``.
+    """
+    g = validate_command(g)
+    phi = np.asarray(phi, dtype=np.float64)
+    act = np.asarray(activity, dtype=np.float64)
+    shape = np.broadcast_shapes(g.shape[:-1], phi.shape, act.shape)
+    g = np.broadcast_to(g, (*shape, 3))
+    phase = leg_phases(np.broadcast_to(phi, shape))  # (..., 2)
+    act = np.broadcast_to(act, shape)[..., None]
+    return _leg_poses_from_waves(g, swing_wave(phase), shortening_wave(phase), phase, config, act)
+
+
+def _leg_poses_from_waves(
+    g: NDArray[np.float64],
+    ps: NDArray[np.float64],
+    pw: NDArray[np.float64],
+    phase: NDArray[np.float64],
+    config: GaitConfig,
+    activity: NDArray[np.float64] | float = 1.0,
+) -> NDArray[np.float64]:
+    s = OUTWARD_SIGN
+    g_sag = g[..., SAGITTAL, None]
+    g_lat = g[..., LATERAL, None]
+    g_turn = g[..., TURN, None]
+    pose = np.zeros((*ps.shape, 6))
+    # Weight shift: both hips roll toward the swing leg's side, moving the trunk over the support
+    # foot; it follows the right leg's lift, sin(phi_right), which is minus the left's.
+    shift = (
+        -activity * config.weight_shift * np.sin(phase[..., RIGHT, None] + config.weight_shift_lead)
+    )
+    pose[..., ROLL] = (
+        config.lateral_gain * (ps * g_lat + s * np.abs(g_lat)) + s * config.halt_leg_roll + shift
+    )
+    # Negative pitch swings the foot forward, so positive g_sagittal walks forward.
+    pose[..., PITCH] = -config.sagittal_gain * ps * g_sag - config.trunk_lean
+    pose[..., YAW] = config.turn_gain * (ps * g_turn + s * np.abs(g_turn))
+    pose[..., FOOT_ROLL] = 0.0
+    pose[..., FOOT_PITCH] = -config.trunk_lean
+    pose[..., EXTENSION] = config.halt_extension + activity * (
+        config.lift_extension * np.maximum(pw, 0.0) + config.push_extension * np.minimum(pw, 0.0)
+    )
+    return pose
+
+
+def joint_targets(
+    g: ArrayLike, phi: ArrayLike, config: GaitConfig, activity: ArrayLike = 1.0
+) -> NDArray[np.float64]:
+    """The gait chain (DESIGN 3.4): joint angles of both legs, shape (..., 2, 6), in [rad]."""
+    return leg_to_joints(leg_poses(g, phi, config, activity))
+
+
+def halt_pose(config: GaitConfig) -> NDArray[np.float64]:
+    """Joint angles of the halt pose (standing, gait inactive), shape (2, 6), in [rad]."""
+    return joint_targets(np.zeros(3), 0.0, config, activity=0.0)
+
+
+def exchange_phase(landing_leg: ArrayLike) -> NDArray[np.float64]:
+    """Gait phase at which ``landing_leg`` (``LEFT`` or ``RIGHT``) touches down: 0 or -pi."""
+    return np.where(np.asarray(landing_leg) == LEFT, 0.0, -np.pi)
+
+
+def exchange_leg_poses(
+    g: ArrayLike, landing_leg: ArrayLike, config: GaitConfig
+) -> NDArray[np.float64]:
+    """Leg poses at the support exchange where ``landing_leg`` lands, shape (..., 2, 6).
+
+    This is the input of both predictors (DESIGN 3.4, 6): at that moment the landing leg ends its
+    swing (Ps = +1) and the other leg ends its support (Ps = -1); Pw is zero for both.
+    """
+    g = validate_command(g)
+    leg = np.asarray(landing_leg)
+    shape = np.broadcast_shapes(g.shape[:-1], leg.shape)
+    g = np.broadcast_to(g, (*shape, 3))
+    leg = np.broadcast_to(leg, shape)
+    is_left = (leg == LEFT)[..., None]
+    ps = np.where(is_left, [1.0, -1.0], [-1.0, 1.0])
+    pw = np.zeros_like(ps)
+    # Each leg's own phase at the exchange: the landing leg's is pi (wrapped to -pi), the other's 0.
+    phase = np.where(is_left, [-np.pi, 0.0], [0.0, -np.pi])
+    return _leg_poses_from_waves(g, ps, pw, phase, config)
+
+
+def limit_rate(
+    g_target: ArrayLike, dt: float, rate: float, g_start: ArrayLike = (0.0, 0.0, 0.0)
+) -> NDArray[np.float64]:
+    """Rate-limit a command sequence: each component moves at most ``rate * dt`` per sample.
+
+    Args:
+        g_target: shape (n, 3), desired commands in [-1, 1], one per gait tick.
+        dt: gait tick [s].
+        rate: largest change per second [1/s].
+        g_start: the command before the first sample, shape (3,).
+
+    Returns:
+        The commands the gait actually uses, shape (n, 3).
+    """
+    target = validate_command(g_target).reshape(-1, 3)
+    out = np.empty_like(target)
+    step = rate * dt
+    g = [float(v) for v in validate_command(g_start)]
+    for k, row in enumerate(target.tolist()):  # sequential by nature; plain floats are fastest here
+        for i in range(3):
+            g[i] += min(max(row[i] - g[i], -step), step)
+        out[k] = g
+    return out

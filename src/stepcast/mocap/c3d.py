@@ -1,0 +1,377 @@
+"""C3D files: reading any recording into plain arrays (DESIGN 5.2 step 1), and writing one.
+
+ezc3d is C++, so a malformed file must not be able to take the caller's process down: the header is
+checked here first (magic byte, block pointers, processor type, the data section fits the file),
+and ezc3d then parses in a forked child process whose death is reported as an error.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.atomic import atomic_file
+from stepcast.errors import InvalidConfigError, RecordingError
+from stepcast.robot.markers import MARKER_GROUPS, marker_labels
+
+UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
+#: POINT parameters that list computed (non-marker) points in real files.
+COMPUTED_POINT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
+PARSE_TIMEOUT = 120.0  # [s]
+#: C3D first frame (1-based) of stepcast's files: frame f is at t = (f - 1) / rate (Vicon's clock).
+FIRST_FRAME = 2
+
+
+@dataclass(frozen=True)
+class Event:
+    label: str  # e.g. "Foot Strike"
+    context: str  # e.g. "Left"
+    time: float  # seconds from the start of the capture [s]
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Marker trajectories of one capture, in SI units.
+
+    ``points`` has shape (n_frames, n_labels, 3) in [m]; missing samples are NaN. Data index i is
+    1-based frame ``first_frame + i``, at time ``(first_frame - 1 + i) / rate`` [s].
+    """
+
+    labels: tuple[str, ...]
+    rate: float  # [Hz]
+    first_frame: int  # 1-based
+    points: NDArray[np.float64]
+    units: str  # as stored in the file
+    events: tuple[Event, ...] = ()
+    computed: frozenset[str] = field(default_factory=frozenset)  # labels that are not markers
+    source: str = ""
+
+    @property
+    def n_frames(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        return (self.first_frame - 1 + np.arange(self.n_frames)) / self.rate
+
+    def frame_of(self, time: float) -> int:
+        """Data index of the frame nearest ``time`` [s]."""
+        return round(time * self.rate) + 1 - self.first_frame
+
+
+def _check_header(path: Path) -> None:
+    """Reject files whose C3D header cannot be right, before any C++ sees them."""
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as f:
+            header = f.read(512)
+            if len(header) < 512:
+                raise RecordingError(
+                    f"{path}: {size} bytes is too short for a C3D file (header is 512)"
+                )
+            parameter_block = header[0]
+            if header[1] != 0x50:
+                raise RecordingError(
+                    f"{path}: not a C3D file (byte 2 is {header[1]:#04x}, expected 0x50)"
+                )
+            if parameter_block < 2 or (parameter_block - 1) * 512 + 4 > size:
+                raise RecordingError(
+                    f"{path}: C3D header points to parameter block {parameter_block}, outside the file"
+                )
+            f.seek((parameter_block - 1) * 512)
+            parameter_header = f.read(4)
+            n_blocks = parameter_header[2] if len(parameter_header) == 4 else 0
+            section = parameter_header + f.read(max(0, n_blocks * 512 - 4))
+    except OSError as exc:
+        raise RecordingError(f"cannot read {path}: {exc.strerror or exc}") from None
+    processor = parameter_header[3]
+    if processor not in (84, 85, 86):
+        raise RecordingError(
+            f"{path}: unknown C3D processor type {processor} (valid: 84 Intel, 85 DEC, 86 MIPS)"
+        )
+    endian = ">" if processor == 86 else "<"
+    _check_parameters(path, section, n_blocks, endian)
+    (n_points, n_analog, first, last, _gap) = struct.unpack(endian + "5H", header[2:12])
+    (scale,) = struct.unpack(endian + "f", header[12:16]) if processor != 85 else (-1.0,)
+    (data_start,) = struct.unpack(endian + "H", header[16:18])
+    if data_start < 2 or (data_start - 1) * 512 > size:
+        raise RecordingError(
+            f"{path}: C3D data section starts at block {data_start}, outside the file"
+        )
+    if n_points and last >= first and last < 65535 and math.isfinite(scale):
+        frames = last - first + 1
+        word = 4 if scale < 0 else 2
+        expected = (data_start - 1) * 512 + frames * (4 * n_points + n_analog) * word
+        if size < expected:
+            raise RecordingError(
+                f"{path}: truncated C3D file: {size} bytes, but its header announces {frames} frames "
+                f"needing {expected}"
+            )
+
+
+def _check_parameters(path: Path, section: bytes, n_blocks: int, endian: str) -> None:
+    """Walk the parameter section (C3D spec): every entry must lie inside it and be well formed."""
+    if n_blocks < 1 or len(section) < n_blocks * 512:
+        raise RecordingError(
+            f"{path}: the parameter section announces {n_blocks} block(s) but the file ends first"
+        )
+    end = len(section)
+    at = 4
+    while at + 2 <= end:
+        n_chars = abs(struct.unpack_from("b", section, at)[0])
+        if n_chars == 0:
+            return
+        entry_id = struct.unpack_from("b", section, at + 1)[0]
+        name = section[at + 2 : at + 2 + n_chars]
+        if len(name) < n_chars or not all(32 < c < 127 for c in name):
+            raise RecordingError(
+                f"{path}: malformed C3D parameter name at byte {at} of the section"
+            )
+        offset_at = at + 2 + n_chars
+        if offset_at + 2 > end:
+            raise RecordingError(f"{path}: C3D parameter section overruns at byte {offset_at}")
+        (offset,) = struct.unpack_from(endian + "h", section, offset_at)
+        following = offset_at + offset if offset > 0 else end
+        if offset < 0 or following > end:
+            raise RecordingError(
+                f"{path}: C3D parameter {name.decode()!r} points outside the parameter section"
+            )
+        if entry_id > 0:  # a parameter: type, dimensions, data must fit before the next entry
+            body = offset_at + 2
+            if body + 2 > following:
+                raise RecordingError(f"{path}: C3D parameter {name.decode()!r} is cut short")
+            kind, n_dims = struct.unpack_from("bB", section, body)
+            if kind not in (-1, 1, 2, 4) or n_dims > 7 or body + 2 + n_dims > following:
+                raise RecordingError(
+                    f"{path}: C3D parameter {name.decode()!r} has a bad type or shape"
+                )
+            dims = section[body + 2 : body + 2 + n_dims]
+            size = abs(kind) * math.prod(dims)
+            if body + 2 + n_dims + size > following:
+                raise RecordingError(
+                    f"{path}: C3D parameter {name.decode()!r} holds more data than its entry has room for"
+                )
+        if offset == 0:
+            return
+        at = following
+
+
+def _text(values: object) -> list[str]:
+    return [str(v).strip() for v in np.atleast_1d(np.asarray(values, dtype=object)).ravel()]
+
+
+def _parse(path: str) -> dict[str, object]:
+    """Runs in the child: ezc3d -> plain Python and numpy (picklable)."""
+    import ezc3d
+
+    c3d = ezc3d.c3d(path, extract_forceplat_data=False)
+    parameters = c3d["parameters"]
+    point = parameters.get("POINT", {})
+    labels = _text(point["LABELS"]["value"]) if "LABELS" in point else []
+    units = (
+        _text(point["UNITS"]["value"])[0]
+        if "UNITS" in point and len(point["UNITS"]["value"])
+        else ""
+    )
+    computed = set()
+    for key in COMPUTED_POINT_GROUPS:
+        if key in point:
+            computed.update(_text(point[key]["value"]))
+    events = []
+    if "EVENT" in parameters and "TIMES" in parameters["EVENT"]:
+        ev = parameters["EVENT"]
+        times = np.asarray(ev["TIMES"]["value"], dtype=np.float64)
+        times = (
+            times.reshape(2, -1, order="F") if times.ndim == 1 else times
+        )  # flat: min, s, min, s
+        seconds = 60.0 * times[0] + times[1]
+        ev_labels = _text(ev["LABELS"]["value"]) if "LABELS" in ev else [""] * len(seconds)
+        contexts = _text(ev["CONTEXTS"]["value"]) if "CONTEXTS" in ev else [""] * len(seconds)
+        events = [
+            (
+                ev_labels[i] if i < len(ev_labels) else "",
+                contexts[i] if i < len(contexts) else "",
+                t,
+            )
+            for i, t in enumerate(seconds.tolist())
+        ]
+    points = np.asarray(c3d["data"]["points"][:3], dtype=np.float32)  # (3, n_labels, n_frames)
+    frames = _trial_frames(parameters)
+    if frames is not None and frames > points.shape[2] and labels:
+        points = _read_long_points(path, len(labels), frames)
+    return {
+        "labels": labels,
+        "rate": float(np.atleast_1d(point["RATE"]["value"])[0]) if "RATE" in point else 0.0,
+        "first_frame": int(c3d["header"]["points"]["first_frame"]) + 1,
+        "units": units,
+        "points": points,
+        "computed": sorted(computed),
+        "events": events,
+    }
+
+
+def _trial_frames(parameters: dict) -> int | None:
+    """Frame count from TRIAL:ACTUAL_START/END_FIELD (two 16-bit words each), if present."""
+    trial = parameters.get("TRIAL", {})
+    try:
+        start, end = (
+            np.asarray(trial[key]["value"], dtype=np.int64).ravel()
+            for key in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD")
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+    if len(start) < 2 or len(end) < 2:
+        return None
+    first = int(start[0] & 0xFFFF) + 65536 * int(start[1])
+    last = int(end[0] & 0xFFFF) + 65536 * int(end[1])
+    return last - first + 1 if last >= first else None
+
+
+def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float32]:
+    """Point data of a file longer than the 16-bit header can count (ezc3d stops at 65535).
+
+    Reads the float-format data section directly; a negative residual marks a missing sample.
+    """
+    with open(path, "rb") as f:
+        header = f.read(512)
+        f.seek((header[0] - 1) * 512 + 3)
+        processor = f.read(1)[0]
+    endian = ">" if processor == 86 else "<"
+    (n_analog,) = struct.unpack(endian + "H", header[4:6])
+    (scale,) = struct.unpack(endian + "f", header[12:16])
+    (data_start,) = struct.unpack(endian + "H", header[16:18])
+    if scale >= 0 or processor == 85:
+        raise ValueError("integer or DEC-format C3D files past frame 65535 are not supported")
+    words = 4 * n_points + n_analog
+    data = np.fromfile(
+        path, dtype=endian + "f4", offset=(data_start - 1) * 512, count=frames * words
+    )
+    if data.size < frames * words:
+        raise ValueError(f"TRIAL announces {frames} frames but the data section holds fewer")
+    block = data.reshape(frames, words)[:, : 4 * n_points].reshape(frames, n_points, 4)
+    xyz = block[:, :, :3].copy()
+    xyz[block[:, :, 3] < 0] = np.nan
+    return np.ascontiguousarray(np.transpose(xyz, (2, 1, 0)))
+
+
+def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
+    import faulthandler
+
+    faulthandler.disable()  # a crash here is reported by the parent in one line, not as a dump
+    try:
+        conn.send(("ok", _parse(path)))
+    except BaseException as exc:
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def _parse_isolated(path: Path) -> dict[str, object]:
+    context = multiprocessing.get_context("fork")
+    parent, child = context.Pipe(duplex=False)
+    process = context.Process(target=_child, args=(str(path), child), daemon=True)
+    process.start()
+    child.close()
+    try:
+        if not parent.poll(PARSE_TIMEOUT):
+            process.kill()
+            raise RecordingError(f"{path}: parsing took longer than {PARSE_TIMEOUT:g} s")
+        status, payload = parent.recv()
+    except EOFError:
+        process.join()
+        raise RecordingError(
+            f"{path}: the C3D parser died reading this file (exit code {process.exitcode}); "
+            "the file is malformed"
+        ) from None
+    finally:
+        parent.close()
+        process.join(timeout=5)
+    if status != "ok":
+        raise RecordingError(f"{path}: not a readable C3D file ({payload})")
+    return payload  # type: ignore[return-value]
+
+
+def read_c3d(path: Path | str) -> Recording:
+    """Read a C3D file: labels, rate, first frame, units (converted to m), events.
+
+    Raises:
+        RecordingError: the file is missing, malformed, has no points, or unknown units.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such file")
+    _check_header(path)
+    raw = _parse_isolated(path)
+    labels: list[str] = raw["labels"]  # type: ignore[assignment]
+    points = raw["points"]
+    if not labels or points.shape[1] == 0 or points.shape[2] == 0:  # type: ignore[union-attr]
+        raise RecordingError(f"{path}: the file holds no 3D points")
+    units = str(raw["units"])
+    if units.lower() not in UNITS:
+        raise RecordingError(f"{path}: unknown POINT:UNITS {units!r}; valid: {', '.join(UNITS)}")
+    rate = float(raw["rate"])  # type: ignore[arg-type]
+    if not (math.isfinite(rate) and rate > 0):
+        raise RecordingError(f"{path}: POINT:RATE {rate!r} is not a positive frame rate")
+    scale = UNITS[units.lower()]
+    xyz = np.transpose(np.asarray(points, dtype=np.float64), (2, 1, 0)) * scale
+    return Recording(
+        labels=tuple(labels),
+        rate=rate,
+        first_frame=int(raw["first_frame"]),  # type: ignore[arg-type]
+        points=xyz,
+        units=units,
+        events=tuple(Event(*e) for e in raw["events"]),  # type: ignore[union-attr]
+        computed=frozenset(raw["computed"]),  # type: ignore[arg-type]
+        source=str(path),
+    )
+
+
+def write_c3d(
+    path: Path,
+    markers: NDArray[np.float64],
+    rate: float,
+    labels: list[str] | None = None,
+    descriptions: list[str] | None = None,
+    first_frame: int = FIRST_FRAME,
+) -> Path:
+    """Write marker trajectories as a C3D file (units mm), atomically.
+
+    Args:
+        path: the file to write.
+        markers: shape (n_frames, n_markers, 3) in [m]; NaN marks a missing sample.
+        rate: frames per second [Hz].
+        labels: one per marker; stepcast's robot labels by default.
+        descriptions: one per marker (the body part); stepcast's groups by default.
+        first_frame: 1-based number of the first frame.
+    """
+    import ezc3d
+
+    labels = labels if labels is not None else marker_labels()
+    if descriptions is None:
+        descriptions = [group for group, (_, _, pos) in MARKER_GROUPS.items() for _ in pos]
+    n_frames, n_markers, _ = markers.shape
+    if len(labels) != n_markers or len(descriptions) != n_markers:
+        raise InvalidConfigError(f"{n_markers} markers need as many labels and descriptions")
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
+    c3d["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = list(descriptions)
+    c3d.add_parameter("POINT", "UNITS", ["mm"])
+    points = np.ones((4, n_markers, n_frames))
+    points[:3] = np.transpose(markers, (2, 1, 0)) * 1000.0
+    c3d["data"]["points"] = points
+    c3d["header"]["points"]["first_frame"] = first_frame - 1  # ezc3d's header counts from 0
+    # The header counts frames in 16 bits; like Vicon, say the true span in TRIAL (low and high
+    # 16-bit words), which readers need past frame 65535.
+    last_frame = first_frame + n_frames - 1
+    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
+    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [last_frame & 0xFFFF, last_frame >> 16])
+    with atomic_file(Path(path)) as tmp:
+        c3d.write(str(tmp))
+    return Path(path)

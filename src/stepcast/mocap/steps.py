@@ -1,0 +1,332 @@
+"""Steps and footsteps from marker trajectories (DESIGN 5.2 steps 4-5, paper eq. 9).
+
+The same code serves stepcast's simulated recordings and real ones. A step happens where the two
+feet have about the same height and velocity:
+
+    score = |h_left - h_right| + tau * |v_left - v_right|   [m]
+
+with h the height of each foot group's centroid [m], v its velocity [m/s] (Savitzky-Golay
+derivative of consecutive frames), and tau [s] the weight of velocity against height. The paper's
+form is tau = 1 s with a threshold of 0.01 of unstated units; on KidSize robots, whose gait has
+almost no double support, velocities near touch-down stay around 0.25 m/s, so stepcast's default
+weighs them with tau = 0.01 s (see ``docs/motion-capture.md``). Each interval with score below
+``threshold`` is one step, at the interval's lowest score; the stepping foot is the one that was
+higher during the ``lookback`` before it. (The lowest score within ``settle`` of the interval's
+start, to be exact: a robot that then stands still scores about zero for as long as it stands.) Frames with a marker missing after short-gap filling are
+invalid: an interval that touches them, or whose lookback does, is no step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from scipy.signal import savgol_filter
+
+from stepcast.errors import InvalidConfigError, RecordingError
+from stepcast.gait.control import COMMAND_FIELDS, GaitConfig, leg_poses
+from stepcast.gait.cpg import LEFT, LEGS
+from stepcast.geometry import relative_pose, rotate, wrap_angle
+from stepcast.mocap.c3d import Recording, read_c3d
+from stepcast.mocap.groups import GroupIndex, GroupMap
+from stepcast.mocap.markers import centroid, circular_mean, fill_gaps, group_yaw
+from stepcast.step_transform import step_transform
+
+
+@dataclass(frozen=True)
+class StepDetector:
+    """Settings of step detection (paper eq. 9) and footstep extraction, in stated units."""
+
+    threshold: float = 0.01  # on the score [m]
+    velocity_weight: float = 0.01  # tau [s]
+    smoothing: float = 0.05  # Savitzky-Golay window for positions and velocities [s]
+    max_gap: float = 0.1  # occlusions up to this long are interpolated [s]
+    lookback: float = 0.15  # the stepping foot is the higher one over this time [s]
+    footstep_window: float = 0.03  # foot and trunk poses are averaged over this time [s]
+    settle: float = 0.05  # the step is the lowest score this early in its interval [s]
+
+    def __post_init__(self) -> None:
+        for name in ("threshold", "velocity_weight", "smoothing", "lookback", "settle"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidConfigError(f"step detector {name}={value!r} must be positive")
+        for name in ("max_gap", "footstep_window"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidConfigError(f"step detector {name}={value!r} must not be negative")
+
+    def window_frames(self, rate: float) -> int:
+        """Odd Savitzky-Golay window of at least 5 frames."""
+        n = max(5, round(self.smoothing * rate))
+        return n if n % 2 else n + 1
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """Per-frame signals of a recording after gap filling and smoothing, all shape (n_frames, ...)."""
+
+    time: NDArray[np.float64]  # [s]
+    feet: NDArray[np.float64]  # (n, 2, 3) foot group centroids, cpg.LEGS order [m]
+    feet_velocity: NDArray[np.float64]  # (n, 2, 3) [m/s]
+    feet_yaw: NDArray[np.float64]  # (n, 2) [rad]
+    trunk: NDArray[np.float64]  # (n, 3) hip group centroid [m]
+    trunk_yaw: NDArray[np.float64]  # (n,) [rad]
+    score: NDArray[np.float64]  # (n,) eq. 9 [m], NaN where invalid
+
+
+def trajectories(
+    recording: Recording, groups: dict[str, GroupIndex], detector: StepDetector
+) -> Trajectories:
+    """Fill short gaps, smooth, and derive the signals step detection needs."""
+    rate = recording.rate
+    window = detector.window_frames(rate)
+    if recording.n_frames < window:
+        raise RecordingError(
+            f"{recording.source}: {recording.n_frames} frames is too short; step detection needs "
+            f"at least {window}"
+        )
+    # Work on the grouped markers only: real files carry many other points.
+    used = np.unique(np.concatenate([g.markers for g in groups.values()]))
+    groups = {name: _reindex(g, used) for name, g in groups.items()}
+    filled = fill_gaps(recording.points[:, used], round(detector.max_gap * rate))
+    # mode="nearest" is a plain convolution: a missing sample spoils only its own window.
+    smooth = savgol_filter(filled, window, 2, axis=0, mode="nearest")
+    velocity = savgol_filter(filled, window, 2, deriv=1, delta=1.0 / rate, axis=0, mode="nearest")
+    feet_groups = [groups["left_foot"], groups["right_foot"]]
+    feet = np.stack([centroid(smooth, g) for g in feet_groups], axis=1)
+    feet_velocity = np.stack([centroid(velocity, g) for g in feet_groups], axis=1)
+    feet_yaw = np.stack([group_yaw(smooth, g) for g in feet_groups], axis=1)
+    trunk = centroid(smooth, groups["hip"])
+    trunk_yaw = group_yaw(smooth, groups["hip"])
+    score = np.abs(feet[:, 0, 2] - feet[:, 1, 2]) + detector.velocity_weight * np.linalg.norm(
+        feet_velocity[:, 0] - feet_velocity[:, 1], axis=1
+    )
+    score[np.isnan(trunk_yaw)] = np.nan  # no footstep without the trunk's heading
+    return Trajectories(recording.time, feet, feet_velocity, feet_yaw, trunk, trunk_yaw, score)
+
+
+def _reindex(group: GroupIndex, used: NDArray[np.int64]) -> GroupIndex:
+    position = {int(c): i for i, c in enumerate(used)}
+
+    def remap(columns: NDArray[np.int64]) -> NDArray[np.int64]:
+        return np.array([position[int(c)] for c in columns], dtype=np.int64)
+
+    return GroupIndex(
+        group.name,
+        remap(group.markers),
+        remap(group.forward_from),
+        remap(group.forward_to),
+        group.yaw_offset,
+    )
+
+
+def detect_steps(
+    traj: Trajectories, rate: float, detector: StepDetector
+) -> tuple[NDArray, NDArray]:
+    """Frames and stepping legs of every step (paper eq. 9).
+
+    Returns:
+        ``(frames, legs)``: data indices, shape (n_steps,), and ``cpg.LEFT`` / ``cpg.RIGHT``.
+    """
+    score = traj.score
+    valid = np.isfinite(score)
+    low = valid & (score < detector.threshold)
+    edges = np.diff(np.concatenate(([0], low.view(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    lookback = max(1, round(detector.lookback * rate))
+    settle = max(1, round(detector.settle * rate))
+    # invalid frames before each frame: cumulative count lets us test a window in O(1)
+    invalid_before = np.concatenate(([0], np.cumsum(~valid)))
+    frames, legs = [], []
+    previous_end = 0
+    for start, end in zip(starts, ends, strict=True):
+        first = max(0, start - lookback)
+        touches_invalid = invalid_before[min(end + 1, len(score))] - invalid_before[first] > 0
+        if start - first < lookback or touches_invalid:
+            previous_end = end
+            continue
+        # the lowest score early in the interval: when the robot then stands still, the whole
+        # rest of the interval scores about zero and says nothing about when the foot landed
+        frame = start + int(np.argmin(score[start : min(end, start + settle)]))
+        swing = slice(max(previous_end, first), start)
+        height = traj.feet[swing, :, 2].mean(axis=0)
+        frames.append(frame)
+        legs.append(LEFT if height[LEFT] > height[1 - LEFT] else 1 - LEFT)
+        previous_end = end
+    return np.asarray(frames, dtype=np.int64), np.asarray(legs, dtype=np.int64)
+
+
+def footsteps(
+    traj: Trajectories,
+    frames: NDArray[np.int64],
+    legs: NDArray[np.int64],
+    rate: float,
+    detector: StepDetector,
+) -> pd.DataFrame:
+    """Footstep of every step: in the trunk frame (q) and in the support foot's frame (p).
+
+    Poses are averaged over ``footstep_window`` from the step frame on (the feet are still then).
+    """
+    half = max(1, round(detector.footstep_window * rate))
+    n = len(traj.time)
+    window = np.clip(frames[:, None] + np.arange(half)[None, :], 0, n - 1)  # (k, w)
+    feet = np.nanmean(traj.feet[window], axis=1)  # (k, 2, 3)
+    feet_yaw = circular_mean(traj.feet_yaw[window], axis=1)  # (k, 2)
+    trunk_yaw = circular_mean(traj.trunk_yaw[window], axis=1)  # (k,)
+    rows = np.arange(len(frames))
+    swing, support = legs, 1 - legs
+    d = feet[rows, swing, :2] - feet[rows, support, :2]
+    q = np.empty((len(frames), 3))
+    q[:, :2] = rotate(d, -trunk_yaw)
+    q[:, 2] = wrap_angle(feet_yaw[rows, swing] - trunk_yaw)
+    p = step_transform(q)
+    p_measured = relative_pose(
+        feet[rows, support, :2],
+        feet_yaw[rows, support],
+        feet[rows, swing, :2],
+        feet_yaw[rows, swing],
+    )
+    return pd.DataFrame(
+        {
+            "time": traj.time[frames],
+            "leg": np.asarray(LEGS, dtype=object)[legs],
+            "score": traj.score[frames],
+            "q_sagittal": q[:, 0],
+            "q_lateral": q[:, 1],
+            "q_yaw": q[:, 2],
+            "p_x": p[:, 0],
+            "p_y": p[:, 1],
+            "p_yaw": p[:, 2],
+            "p_measured_x": p_measured[:, 0],
+            "p_measured_y": p_measured[:, 1],
+            "p_measured_yaw": p_measured[:, 2],
+            "swing_foot_x": feet[rows, swing, 0],
+            "swing_foot_y": feet[rows, swing, 1],
+            "swing_foot_yaw": feet_yaw[rows, swing],
+            "support_foot_x": feet[rows, support, 0],
+            "support_foot_y": feet[rows, support, 1],
+            "support_foot_yaw": feet_yaw[rows, support],
+            "trunk_heading": trunk_yaw,
+        }
+    )
+
+
+GAIT_LOG_COLUMNS = ("time", *COMMAND_FIELDS, "phase", "support")
+LEG_ANGLE_COLUMNS = tuple(
+    f"{role}_leg_{angle}" for role in ("swing", "support") for angle in ("roll", "pitch", "yaw")
+)
+
+
+def pair_with_gait_log(
+    steps: pd.DataFrame, gait_log: pd.DataFrame, gait: GaitConfig | None, source: str = "gait log"
+) -> pd.DataFrame:
+    """Attach the gait log's command, phase and support leg at each step's time, and the leg
+    angles of the gait chain at that moment (needs the robot's ``gait`` configuration).
+
+    Steps outside the gait log's time span are dropped; a log that does not overlap the steps at
+    all is an error.
+    """
+    missing = [c for c in GAIT_LOG_COLUMNS if c not in gait_log.columns]
+    if missing:
+        raise RecordingError(
+            f"{source} lacks column(s) {', '.join(missing)}; needs {', '.join(GAIT_LOG_COLUMNS)}"
+        )
+    log_time = gait_log["time"].to_numpy(dtype=np.float64)
+    if len(log_time) < 2 or not np.all(np.diff(log_time) > 0):
+        raise RecordingError(f"{source}: time must increase, with at least two rows")
+    dt = float(np.median(np.diff(log_time)))
+    t = steps["time"].to_numpy()
+    inside = (t >= log_time[0] - dt) & (t <= log_time[-1] + dt)
+    if len(t) and not inside.any():
+        raise RecordingError(
+            f"{source} covers {log_time[0]:.2f}-{log_time[-1]:.2f} s, the capture's steps "
+            f"{t.min():.2f}-{t.max():.2f} s: they do not overlap in time"
+        )
+    out = steps[inside].reset_index(drop=True)
+    t = out["time"].to_numpy()
+    row = np.clip(np.searchsorted(log_time, t), 1, len(log_time) - 1)
+    row -= (t - log_time[row - 1]) < (log_time[row] - t)  # nearest row
+    picked = gait_log.iloc[row].reset_index(drop=True)
+    for name in (*COMMAND_FIELDS, "phase", "support"):
+        out[name] = picked[name].to_numpy()
+    if "valid" in gait_log.columns:
+        out["gait_valid"] = picked["valid"].to_numpy(dtype=bool)
+    if gait is not None and len(out):
+        g = np.clip(out[list(COMMAND_FIELDS)].to_numpy(dtype=np.float64), -1.0, 1.0)
+        poses = leg_poses(g, out["phase"].to_numpy(dtype=np.float64), gait)  # (k, 2, 6)
+        swing = np.where(out["leg"].to_numpy() == LEGS[LEFT], LEFT, 1 - LEFT)
+        rows = np.arange(len(out))
+        for role, leg in (("swing", swing), ("support", 1 - swing)):
+            for i, angle in enumerate(("roll", "pitch", "yaw")):
+                out[f"{role}_leg_{angle}"] = poses[rows, leg, i]
+    else:
+        for name in LEG_ANGLE_COLUMNS:
+            out[name] = np.nan
+    return out
+
+
+def extract_steps(
+    recording: Recording,
+    groups: dict[str, GroupIndex],
+    detector: StepDetector | None = None,
+    gait_log: pd.DataFrame | None = None,
+    gait: GaitConfig | None = None,
+) -> pd.DataFrame:
+    """Detect steps in a recording and measure their footsteps; see ``docs/files.md`` for columns."""
+    detector = detector or StepDetector()
+    traj = trajectories(recording, groups, detector)
+    if not np.isfinite(traj.score).any():
+        raise RecordingError(
+            f"{recording.source}: no frame has the hip and both feet visible; nothing to detect"
+        )
+    frames, legs = detect_steps(traj, recording.rate, detector)
+    steps = footsteps(traj, frames, legs, recording.rate, detector)
+    steps.insert(1, "frame", recording.first_frame + frames)
+    if gait_log is not None:
+        steps = pair_with_gait_log(steps, gait_log, gait)
+    return steps
+
+
+def read_table(path: Path, what: str) -> pd.DataFrame:
+    """A table from Parquet (or CSV for ``.csv``), with a one-line error naming ``what`` it is."""
+    path = Path(path)
+    try:
+        if path.suffix.lower() == ".csv":
+            return pd.read_csv(path)
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        raise RecordingError(f"{what} {str(path)!r} does not exist") from None
+    except Exception as exc:  # pandas and pyarrow raise many kinds for unreadable files
+        raise RecordingError(f"{what} {str(path)!r} is not readable: {exc}") from None
+
+
+def recording_steps(
+    c3d: Path,
+    groups: Path | None = None,
+    gait_log: Path | None = None,
+    gait: GaitConfig | None = None,
+    detector: StepDetector | None = None,
+    robot: str = "",
+) -> pd.DataFrame:
+    """The steps table of one C3D recording (any capture system), like a session's.
+
+    Args:
+        c3d: the recording.
+        groups: group map TOML for its labels (``docs/motion-capture.md``); stepcast's own labels
+            when None.
+        gait_log: the robot's gait log (Parquet or CSV, columns ``GAIT_LOG_COLUMNS``), on the
+            capture's clock; without it the table has no commands and cannot be fitted.
+        gait: the robot's gait configuration, for the leg angles at each step.
+        robot: the robot's name, for the ``robot`` column.
+    """
+    recording = read_c3d(c3d)
+    group_map = GroupMap.from_toml(groups) if groups else GroupMap.stepcast()
+    log = read_table(gait_log, "gait log") if gait_log else None
+    table = extract_steps(recording, group_map.resolve(recording), detector, log, gait)
+    table.insert(0, "session", Path(c3d).stem)
+    table.insert(0, "robot", robot)
+    return table

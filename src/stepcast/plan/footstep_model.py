@@ -1,0 +1,205 @@
+"""A footstep predictor tabulated over a grid of commands: the planner's model of each foot's
+reach, inverted within the box of commands that the gait's rate limiter allows at the next step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.gait.control import GaitConfig
+from stepcast.gait.cpg import LEFT, RIGHT
+from stepcast.geometry import relative_pose, wrap_angle
+from stepcast.predict.base import Predictor
+
+YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
+#: Largest |g|_1 any controller here commands: the open-loop gait falls when several command
+#: components are large at once; with 0.6 ariane fell in 1 of 50 planned walks, 1.0 in 9 of 100.
+COMMAND_LIMIT = 0.6
+GRID = np.linspace(-1.0, 1.0, 41)  # command grid, spacing 0.05
+SPACING = GRID[1] - GRID[0]
+_FAR = 1e3  # [m]: a footstep no goal is near, for commands the planner must not use
+
+
+class FootstepModel:
+    """A predictor tabulated over the command grid, per stepping leg: p = table[leg][i, j, k].
+
+    Commands are kept within ``command_limit`` in the L1 norm, |g_sag| + |g_lat| + |g_turn|: the open
+    loop gait falls when several components are large at once (``COMMAND_LIMIT``).
+    """
+
+    def __init__(
+        self, predictor: Predictor, gait: GaitConfig, command_limit: float = COMMAND_LIMIT
+    ) -> None:
+        self.predictor = predictor
+        self.gait = gait
+        self.command_limit = command_limit
+        g = np.stack(np.meshgrid(GRID, GRID, GRID, indexing="ij"), axis=-1).reshape(-1, 3)
+        n = len(GRID)
+        self.table = np.stack(
+            [
+                predictor.footsteps(g, np.full(len(g), leg)).reshape(n, n, n, 3)
+                for leg in (LEFT, RIGHT)
+            ]
+        )
+        #: the largest change of each command component from one step to the next
+        self.max_change = gait.command_rate_limit / gait.step_frequency
+        # yaw unwrapped along the grid, so that interpolation never straddles the +-pi seam
+        self.unwrapped = self.table.copy()
+        self.unwrapped[..., 2] = np.unwrap(
+            np.unwrap(np.unwrap(self.unwrapped[..., 2], axis=1), axis=2), axis=3
+        )
+        self._outside = (
+            np.abs(GRID)[:, None, None] + np.abs(GRID)[None, :, None] + np.abs(GRID)[None, None, :]
+        ) > command_limit + 1e-9
+        # grid offsets from one step's command to the next that the rate limiter always allows
+        # (a table padded by those offsets, with far-away footsteps outside the grid and the limit)
+        w = int(self.max_change / SPACING + 1e-9)
+        self._pad = w
+        self._padded_shape = (n + 2 * w,) * 3
+        window = np.stack(np.meshgrid(*[np.arange(-w, w + 1)] * 3, indexing="ij"), -1)
+        self._window_flat = np.ravel_multi_index(
+            (window.reshape(-1, 3) + w).T, self._padded_shape
+        ) - np.ravel_multi_index((w, w, w), self._padded_shape)
+        padded = np.full((2, *self._padded_shape, 3), _FAR)
+        inner = np.where(self._outside[None, ..., None], _FAR, self.table)
+        padded[:, w : w + n, w : w + n, w : w + n] = inner
+        self._padded = padded.reshape(2, -1, 3)
+        halt = self.table[:, n // 2, n // 2, n // 2]  # (2, 3): footstep of each leg at g = 0
+        self.halt = halt
+        #: farthest any footstep lands from the support foot [m]: goals beyond need more steps
+        self.reach = float(np.hypot(self.table[..., 0], self.table[..., 1]).max())
+        # the stance's advance per step at |g| = 1 on each axis, averaged over both legs
+        unit = [
+            self.table[:, -1, n // 2, n // 2, 0],
+            self.table[:, n // 2, -1, n // 2, 1],
+            self.table[:, n // 2, n // 2, -1, 2],
+        ]
+        self.advance = np.array(
+            [
+                np.mean(unit[0] - halt[:, 0]),
+                np.mean(np.abs(unit[1] - halt[:, 1])),
+                np.mean(np.abs(unit[2] - halt[:, 2])),
+            ]
+        )
+
+    def _box(self, g_now: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Grid index ranges [lo, hi) per axis of the commands the next step can reach."""
+        lo = np.clip(np.searchsorted(GRID, g_now - self.max_change - 1e-9), 0, len(GRID) - 1)
+        hi = np.clip(
+            np.searchsorted(GRID, g_now + self.max_change + 1e-9, side="right"), 1, len(GRID)
+        )
+        return lo, hi
+
+    def best_command(
+        self,
+        goal: NDArray[np.float64],
+        leg: int,
+        g_now: NDArray[np.float64],
+        refine_within: float = math.inf,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """The command within this step's box whose footstep lands nearest ``goal`` (support frame).
+
+        Returns ``(g, predicted footstep, weighted error [m])``.
+        """
+        lo, hi = self._box(g_now)
+        box = self.table[leg, lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+        weights = np.array([1.0, 1.0, YAW_WEIGHT])
+        diff = (box - goal) * weights
+        diff[..., 2] = wrap_angle(box[..., 2] - goal[2]) * YAW_WEIGHT
+        cost = np.einsum("...i,...i->...", diff, diff)
+        cost[self._outside[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]] = np.inf
+        if not np.isfinite(cost).any():  # the box lies outside the safe region: the nearest inside
+            cost = (
+                np.abs(GRID[lo[0] : hi[0], None, None])
+                + np.abs(GRID[None, lo[1] : hi[1], None])
+                + np.abs(GRID[None, None, lo[2] : hi[2]])
+            )
+        i, j, k = np.unravel_index(np.argmin(cost), cost.shape)
+        index = (lo[0] + i, lo[1] + j, lo[2] + k)
+        g = GRID[list(index)]
+        if math.sqrt(cost[i, j, k]) > refine_within:  # far from placeable: the grid point will do
+            return g, self.table[leg][index], math.sqrt(cost[i, j, k])
+        # refine between grid points: two rounds of a 3x3x3 search on the trilinear interpolation
+        # (exact for this piecewise-linear map: its kinks, at g = 0, lie on grid planes)
+        low = np.maximum(g_now - self.max_change, -1.0)
+        high = np.minimum(g_now + self.max_change, 1.0)
+        for radius in (SPACING / 2, SPACING / 4):
+            candidates = np.clip(g + radius * _OFFSETS, low, high)
+            candidates = candidates[np.abs(candidates).sum(axis=1) <= self.command_limit + 1e-9]
+            if not len(candidates):
+                break
+            p_all = self.interpolate(candidates, leg)
+            d = (p_all - goal) * weights
+            d[:, 2] = wrap_angle(p_all[:, 2] - goal[2]) * YAW_WEIGHT
+            best = int(np.argmin((d * d).sum(axis=1)))
+            g = candidates[best]
+        p = self.interpolate(g[None], leg)[0]
+        err = (p - goal) * weights
+        err[2] = wrap_angle(p[2] - goal[2]) * YAW_WEIGHT
+        return g, p, float(np.linalg.norm(err))
+
+    def best_two_steps(
+        self, goal: NDArray[np.float64], leg: int, g_now: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """Two steps looked at together: ``leg`` steps now, then the other leg (now the support
+        foot) steps to ``goal``, given in the support foot's frame. Both commands on the grid, each
+        within the box of the one before and within the command limit.
+
+        Placing one foot after the other, greedily, lets the pair chase each other: each placement
+        leaves the other foot's next step outside its box, and the robot shuffles about the target.
+
+        Returns ``(g of the first step, its footstep, weighted error [m] of the second)``.
+        """
+        lo, hi = self._box(g_now)
+        first = np.stack(
+            np.meshgrid(*(np.arange(a, b) for a, b in zip(lo, hi, strict=True)), indexing="ij"), -1
+        ).reshape(-1, 3)
+        first = first[~self._outside[first[:, 0], first[:, 1], first[:, 2]]]
+        if not len(first):
+            return g_now.copy(), self.footstep(g_now, leg), math.inf
+        p1 = self.table[leg][first[:, 0], first[:, 1], first[:, 2]]
+        wanted = relative_pose(p1[:, :2], p1[:, 2], goal[:2], goal[2])  # goal from each landing
+        flat = np.ravel_multi_index((first + self._pad).T, self._padded_shape)
+        p2 = self._padded[1 - leg][flat[:, None] + self._window_flat[None]]  # (n, window, 3)
+        d = p2 - wanted[:, None, :]
+        d[..., 2] *= YAW_WEIGHT  # no wrap: footstep yaws are far from the seam, and so is the best
+        cost = np.einsum("...i,...i->...", d, d)
+        n, _ = np.unravel_index(np.argmin(cost), cost.shape)
+        best = float(cost.min())
+        return GRID[first[n]], p1[n], math.sqrt(best) if best < _FAR**2 else math.inf
+
+    def interpolate(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
+        """Trilinear interpolation of the table at commands ``g`` (m, 3) -> footsteps (m, 3)."""
+        u = np.clip((g + 1.0) / SPACING, 0.0, len(GRID) - 1 - 1e-9)
+        i0 = u.astype(np.int64)
+        f = u - i0
+        cube = self.unwrapped[leg][
+            i0[:, 0, None, None, None] + _CELL[0],
+            i0[:, 1, None, None, None] + _CELL[1],
+            i0[:, 2, None, None, None] + _CELL[2],
+        ]  # (m, 2, 2, 2, 3)
+        w = [np.stack([1.0 - f[:, axis], f[:, axis]], axis=1) for axis in range(3)]
+        out = np.einsum("mi,mj,mk,mijkc->mc", w[0], w[1], w[2], cube)
+        out[:, 2] = wrap_angle(out[:, 2])
+        return out
+
+    def footstep(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
+        """The tabulated footstep at one command, shape (3,): trilinear, in scalar code (per step)."""
+        top = len(GRID) - 1 - 1e-9
+        u = [min(max((float(v) + 1.0) / SPACING, 0.0), top) for v in g]
+        i = [int(v) for v in u]
+        f = [v - k for v, k in zip(u, i, strict=True)]
+        cube = self.unwrapped[leg][i[0] : i[0] + 2, i[1] : i[1] + 2, i[2] : i[2] + 2]
+        along_z = cube[:, :, 0] * (1 - f[2]) + cube[:, :, 1] * f[2]
+        along_y = along_z[:, 0] * (1 - f[1]) + along_z[:, 1] * f[1]
+        out = along_y[0] * (1 - f[0]) + along_y[1] * f[0]
+        out[2] = wrap_angle(out[2])
+        return out
+
+
+_OFFSETS = np.stack(
+    np.meshgrid([-1.0, 0.0, 1.0], [-1.0, 0.0, 1.0], [-1.0, 0.0, 1.0], indexing="ij"), -1
+).reshape(-1, 3)
+_CELL = np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")  # index offsets of a grid cell's corners

@@ -1,0 +1,189 @@
+"""Footstep planning with a footstep predictor: land a chosen foot on a target pose (DESIGN 7).
+
+Poses are (x [m], y [m], yaw [rad]) of a foot's marker centroid in the world frame. The planner
+works on any predictor (learned or kinematic) through ``FootstepModel``, a table of its footsteps
+over a grid of commands: the table is each foot's reachable set, and it inverts the predictor
+within the box of commands the gait's rate limiter allows at the next step.
+
+The policy, step by step (legs alternate): if the stepping foot's goal (the target, or for the other
+foot its place beside the target) can be reached within the box, or nearly (``approach``), place it
+as near as the box allows; otherwise walk toward the goal stance with a braking curve,
+g = sign(e) min(1, sqrt(2 dg |e| / S)) on each axis of the stance error e, where dg is the largest
+command change per step and S the stance's advance per step at |g| = 1, so that the robot arrives
+slowly enough to place its feet. A plan is this policy run on the model; walking it in closed loop
+re-plans from every measured footstep.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stepcast.errors import PlanningError
+from stepcast.gait.cpg import LEFT, LEGS, RIGHT
+from stepcast.geometry import compose, midpose, relative, rotate, wrap_angle
+from stepcast.plan.footstep_model import FootstepModel
+
+#: Steps after which a plan, or a walk, gives up (the planner's longest plans are about 100).
+MAX_STEPS = 150
+#: A target closer than this to the other foot lies under the robot's own footprint [m].
+FOOTPRINT_RADIUS = 0.08
+
+
+@dataclass(frozen=True)
+class PlannedStep:
+    leg: int
+    command: tuple[float, float, float]
+    pose: tuple[float, float, float]  # predicted world pose of the landing foot
+    final: bool  # the target foot on its target
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    # a predicted footstep within both puts the foot on the target: the plan's final step
+    # (chosen on tuning seed 11 for fewer steps at no loss of hits; was 4 mm weighted, 1 rad = 10 cm)
+    place_tolerance: float = 0.008  # [m]
+    place_yaw: float = math.radians(3.0)  # [rad]
+    approach: float = 0.03  # within this weighted error [m] the foot goes to its best place
+    pair_tolerance: float = 0.01  # [m]: the other foot goes where the target foot can then finish
+    max_steps: int = MAX_STEPS
+
+
+class FootstepPlanner:
+    """Plans footsteps that put ``target_leg`` on a target pose, with a footstep model."""
+
+    def __init__(self, model: FootstepModel, config: PlannerConfig | None = None) -> None:
+        self.model = model
+        self.config = config or PlannerConfig()
+
+    def partner_goal(self, target: NDArray[np.float64], target_leg: int) -> NDArray[np.float64]:
+        """Where the other foot stands beside the target foot: the halt stance."""
+        halt = self.model.halt[target_leg]  # target foot in the frame of the other foot
+        yaw = -halt[2]
+        pos = -rotate(halt[:2], yaw)
+        return compose(target, np.array([pos[0], pos[1], yaw]))
+
+    def choose(
+        self,
+        feet: NDArray[np.float64],
+        support_leg: int,
+        g_now: NDArray[np.float64],
+        target: NDArray[np.float64],
+        target_leg: int,
+        partner: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+        """One step: the command, the predicted landing pose (world), whether it is the final one."""
+        leg = 1 - support_leg
+        support = feet[support_leg]
+        partner = self.partner_goal(target, target_leg) if partner is None else partner
+        goal = target if leg == target_leg else partner
+        p_goal = relative(support, goal)
+        if math.hypot(p_goal[0], p_goal[1]) <= self.model.reach + self.config.approach:
+            g, p, err = self.model.best_command(
+                p_goal, leg, g_now, refine_within=2 * self.config.approach
+            )
+            if leg != target_leg and err <= 2 * self.config.approach:
+                # the target foot steps next: place this one where that step can reach the target
+                g2, p2, err2 = self.model.best_two_steps(relative(support, target), leg, g_now)
+                if err2 <= self.config.pair_tolerance:
+                    return g2, compose(support, p2), False
+            if err <= self.config.approach:
+                return g, compose(support, p), leg == target_leg and self._placed(p, p_goal)
+        goals = (target, partner) if target_leg == LEFT else (partner, target)
+        g = self._braking_command(midpose(feet[0], feet[1]), midpose(*goals), g_now)
+        return g, compose(support, self.model.footstep(g, leg)), False
+
+    def _braking_command(
+        self, stance: NDArray[np.float64], goal: NDArray[np.float64], g_now: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Walk the stance toward the goal stance on the braking curve, within the step's box of
+        commands and the command limit (scalar code: it runs every step)."""
+        e = relative(stance, goal)
+        change, limit = self.model.max_change, self.model.command_limit
+        desired = [
+            math.copysign(min(1.0, math.sqrt(2.0 * change * abs(v) / a)), v)
+            for v, a in zip(e.tolist(), self.model.advance.tolist(), strict=True)
+        ]
+        norm = sum(abs(v) for v in desired)
+        scale = limit / norm if norm > limit else 1.0
+        now = g_now.tolist()
+        g = [
+            min(max(v * scale, max(n - change, -1.0)), min(n + change, 1.0))
+            for v, n in zip(desired, now, strict=True)
+        ]
+        excess = sum(abs(v) for v in g) - limit
+        if excess > 1e-12:  # the box's clamp left the L1 ball: shrink components toward zero,
+            # each no further than its box allows, in proportion to how far it may shrink
+            nearest = [
+                0.0 if n - change <= 0.0 <= n + change else min(abs(n - change), abs(n + change))
+                for n in now
+            ]
+            room = [abs(v) - m for v, m in zip(g, nearest, strict=True)]
+            share = min(1.0, excess / sum(room)) if sum(room) > 0 else 0.0
+            g = [math.copysign(abs(v) - share * r, v) for v, r in zip(g, room, strict=True)]
+        return np.array(g)
+
+    def _placed(self, p: NDArray[np.float64], goal: NDArray[np.float64]) -> bool:
+        """Whether a predicted footstep ``p`` puts the foot on ``goal`` (both support frame)."""
+        miss = relative(goal, p)
+        return (
+            math.hypot(miss[0], miss[1]) <= self.config.place_tolerance
+            and abs(miss[2]) <= self.config.place_yaw
+        )
+
+    def plan(
+        self,
+        feet: ArrayLike,
+        support_leg: int,
+        g_now: ArrayLike,
+        target: ArrayLike,
+        target_leg: int,
+        check: bool = True,
+    ) -> list[PlannedStep]:
+        """Footsteps from the current feet (poses (2, 3), ``cpg.LEGS`` order) to the target.
+
+        ``check`` refuses a target under the robot's own feet; re-plans while walking skip it, since
+        the other foot may pass near the target on the way.
+        """
+        feet = np.array(feet, dtype=np.float64)
+        target = (
+            check_target(target, feet, target_leg)
+            if check
+            else np.asarray(target, dtype=np.float64)
+        )
+        partner = self.partner_goal(target, target_leg)
+        g = np.array(g_now, dtype=np.float64)
+        steps: list[PlannedStep] = []
+        for _ in range(self.config.max_steps):
+            g, pose, final = self.choose(feet, support_leg, g, target, target_leg, partner)
+            leg = 1 - support_leg
+            feet[leg] = pose
+            support_leg = leg
+            steps.append(PlannedStep(leg, tuple(g.tolist()), tuple(pose.tolist()), final))
+            if final:
+                return steps
+        return steps
+
+
+def check_target(
+    target: ArrayLike, feet: NDArray[np.float64], target_leg: int
+) -> NDArray[np.float64]:
+    """The target as a pose, or a one-line error for NaN or a target under the robot's own feet."""
+    t = np.asarray(target, dtype=np.float64).reshape(-1)
+    if t.shape != (3,) or not np.all(np.isfinite(t)):
+        raise PlanningError(
+            f"target must be three finite numbers x, y [m], heading [rad]; got {target!r}"
+        )
+    if target_leg not in (LEFT, RIGHT):
+        raise PlanningError("the target foot must be left or right")
+    other = feet[1 - target_leg]
+    if np.hypot(*(t[:2] - other[:2])) < FOOTPRINT_RADIUS:
+        raise PlanningError(
+            f"target ({t[0]:.3f}, {t[1]:.3f}) m is inside the robot's own footprint: the "
+            f"{LEGS[1 - target_leg]} foot stands there; valid targets are at least "
+            f"{100 * FOOTPRINT_RADIUS:g} cm from it"
+        )
+    return np.array([t[0], t[1], float(wrap_angle(t[2]))])

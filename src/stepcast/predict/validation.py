@@ -1,0 +1,128 @@
+"""Predictors against measured footsteps: the steps table as arrays, folds, cross-validation.
+
+Every error is measured in the support foot's frame against p = T(q) of the measured footstep,
+position as the Euclidean distance [m] and yaw as the absolute angle [rad]. Randomness comes from
+one ``np.random.Generator`` passed in, so a seed gives the same numbers on the same machine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from stepcast.errors import FitError, RecordingError
+from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
+from stepcast.predict.base import Predictor, footstep_errors, leg_indices
+from stepcast.predict.baselines import CommandedPredictor, ScaledCommandPredictor
+from stepcast.predict.kinematic import KinematicPredictor
+from stepcast.predict.linear import LearnedPredictor
+from stepcast.step_transform import step_transform
+
+Q_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw")
+REQUIRED_COLUMNS = ("robot", "session", "time", "leg", *COMMAND_FIELDS, *Q_COLUMNS)
+PREDICTORS = ("kinematic", "commanded", "scaled command", "learned")
+FOLDS = 4  # the paper's k
+
+Errors = tuple[NDArray[np.float64], NDArray[np.float64]]  # position [m], yaw [rad] per step
+
+
+def usable_steps(steps: pd.DataFrame) -> pd.DataFrame:
+    """Steps fit for learning: complete, paired with a valid gait log, commands in [-1, 1]."""
+    missing = [c for c in REQUIRED_COLUMNS if c not in steps.columns]
+    if missing:
+        raise RecordingError(
+            f"the steps table lacks column(s) {', '.join(missing)}; it needs {', '.join(REQUIRED_COLUMNS)} "
+            "(made by 'stepcast steps' with a gait log)"
+        )
+    ok = np.isfinite(steps[[*COMMAND_FIELDS, *Q_COLUMNS]].to_numpy(dtype=float)).all(axis=1)
+    if "gait_valid" in steps.columns:
+        ok &= steps["gait_valid"].to_numpy(dtype=bool)
+    return steps[ok].reset_index(drop=True)
+
+
+def step_arrays(steps: pd.DataFrame) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """(g (n, 3), leg (n,), q (n, 3), p = T(q) (n, 3)) of a steps table."""
+    g = np.clip(steps[list(COMMAND_FIELDS)].to_numpy(dtype=float), -1.0, 1.0)
+    leg = leg_indices(steps["leg"].to_numpy())
+    q = steps[list(Q_COLUMNS)].to_numpy(dtype=float)
+    return g, leg, q, step_transform(q)
+
+
+def make_predictors(
+    train: pd.DataFrame, gait: GaitConfig, names: Sequence[str] = PREDICTORS
+) -> dict[str, Predictor]:
+    """The named predictors, those that learn fitted on ``train``."""
+    g, leg, q, _ = step_arrays(train)
+    makers = {
+        "kinematic": lambda: KinematicPredictor(gait),
+        "commanded": lambda: CommandedPredictor(gait),
+        "scaled command": lambda: ScaledCommandPredictor().fit(g, leg, q),
+        "learned": lambda: LearnedPredictor(gait).fit(g, leg, q),
+    }
+    return {name: makers[name]() for name in names}
+
+
+def evaluate(predictors: dict[str, Predictor], test: pd.DataFrame) -> dict[str, Errors]:
+    """Per-step errors of each predictor on ``test``."""
+    g, leg, _, p = step_arrays(test)
+    return {name: footstep_errors(pr.footsteps(g, leg), p) for name, pr in predictors.items()}
+
+
+def folds(
+    steps: pd.DataFrame, k: int, scheme: str, rng: np.random.Generator
+) -> list[NDArray[np.int64]]:
+    """Test indices of k folds: ``random`` (the paper's), or ``blocks``: the k-th quarter (for k =
+    4) of every session's time, so that neighbouring steps stay in one fold."""
+    n = len(steps)
+    if n < 2 * k:
+        raise FitError(f"{n} steps are too few for {k}-fold cross-validation; need {2 * k}")
+    if scheme == "random":
+        return np.array_split(rng.permutation(n), k)
+    if scheme == "blocks":
+        fold = np.empty(n, dtype=np.int64)
+        for _, index in steps.groupby(["robot", "session"], sort=True).groups.items():
+            index = np.sort(np.asarray(index))
+            fold[index] = np.arange(len(index)) * k // len(index)
+        return [np.flatnonzero(fold == i) for i in range(k)]
+    raise ValueError(f"fold scheme {scheme!r}; valid: random, blocks")
+
+
+def cross_validate(
+    steps: pd.DataFrame,
+    gait: GaitConfig,
+    k: int,
+    scheme: str,
+    rng: np.random.Generator,
+    names: Sequence[str] = PREDICTORS,
+) -> dict[str, Errors]:
+    """Out-of-fold errors of the named predictors, concatenated over the k folds.
+
+    Steps are ordered by robot, session and time first, so that ``blocks`` are spans of time.
+    """
+    steps = steps.sort_values(["robot", "session", "time"], kind="stable").reset_index(drop=True)
+    out: dict[str, list[Errors]] = {name: [] for name in names}
+    for test_index in folds(steps, k, scheme, rng):
+        mask = np.zeros(len(steps), dtype=bool)
+        mask[test_index] = True
+        result = evaluate(make_predictors(steps[~mask], gait, names), steps[mask])
+        for name, err in result.items():
+            out[name].append(err)
+    return {
+        n: (np.concatenate([e[0] for e in v]), np.concatenate([e[1] for e in v]))
+        for n, v in out.items()
+    }
+
+
+def summary(err: Errors) -> dict[str, float]:
+    """Mean and standard deviation of position [cm] and yaw [deg] errors."""
+    position, yaw = err
+    return {
+        "position_mean_cm": float(100 * position.mean()),
+        "position_std_cm": float(100 * position.std()),
+        "yaw_mean_deg": float(np.degrees(yaw.mean())),
+        "yaw_std_deg": float(np.degrees(yaw.std())),
+        "steps": len(position),
+    }

@@ -1,0 +1,288 @@
+"""The report of ``stepcast reproduce``: its figures (PNG), and Markdown rendered to HTML."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
+from stepcast.predict.validation import PREDICTORS, step_arrays
+from stepcast.report.planning import TARGET_DISTANCE
+
+if TYPE_CHECKING:
+    from stepcast.report.reproduce import Results
+
+FIGURES = (
+    ("fig8_fitted_lines.png", "Data and fitted lines, +-1 sigma (paper Fig. 8)"),
+    (
+        "fig9_working_spaces.png",
+        "Working spaces of the feet, coloured by the learned error (paper Fig. 9)",
+    ),
+    ("error_vs_training_size.png", "Learned error against training-set size"),
+    ("error_vs_step_size.png", "Mean error against step size"),
+    ("planning.png", "Footstep planning: final foot position error of every target, per method"),
+)
+STYLE = (
+    "body{font-family:sans-serif;max-width:70em;margin:auto}table{border-collapse:collapse}"
+    "td,th{border:1px solid #ccc;padding:3px 8px}img{max-width:100%}"
+)
+
+
+def write_figures(folder: Path, results: Results) -> None:
+    """Every figure of the report, as PNG files in ``folder`` (created)."""
+    import matplotlib.pyplot as plt
+
+    from stepcast.report.figures import (
+        plot_error_vs_step_size,
+        plot_fitted_line,
+        plot_learning_curve,
+        plot_planning,
+        plot_working_space,
+        save_figure,
+    )
+
+    folder.mkdir()
+    steps, ex = results.steps, results.experiments
+    gait = next(iter(results.gaits.values()))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for ax, axis in zip(axes, ("lateral", "sagittal", "yaw"), strict=True):
+        plot_fitted_line(steps, gait, axis, ax)
+    save_figure(fig, folder / "fig8_fitted_lines.png")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    g, leg, _, _ = step_arrays(steps)
+    predicted = ex.predictors["learned"].footsteps(g, leg)
+    for ax, side in zip(axes, ("left", "right"), strict=True):
+        m = (steps["leg"] == side).to_numpy()
+        plot_working_space(steps[m], predicted[m], ax)
+        ax.set_title(f"{side} foot steps")
+    save_figure(fig, folder / "fig9_working_spaces.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    plot_learning_curve(ex.learning_curve, 100 * ex.errors["kinematic"][0].mean(), ax)
+    save_figure(fig, folder / "error_vs_training_size.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    plot_error_vs_step_size(ex.sizes, {n: e[0] for n, e in ex.errors.items()}, ax)
+    save_figure(fig, folder / "error_vs_step_size.png")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    plot_planning(results.planning.rows, axes)
+    save_figure(fig, folder / "planning.png")
+
+
+def write_report(folder: Path, results: Results) -> None:
+    """``report.md`` and ``report.html`` in ``folder``."""
+    markdown = report_markdown(results)
+    (folder / "report.md").write_text(markdown, encoding="utf-8")
+    (folder / "report.html").write_text(markdown_to_html(markdown), encoding="utf-8")
+
+
+def report_markdown(results: Results) -> str:
+    m = results.metrics
+    sections = (
+        _introduction(results),
+        _prediction(m),
+        _exhaustion(m),
+        _drift(m),
+        _step_size(m),
+        _planning(results),
+        _detection(m),
+        _figures(),
+        _times(results.times),
+    )
+    return "\n".join(line for section in sections for line in section) + "\n"
+
+
+def markdown_to_html(markdown: str) -> str:
+    """A standalone HTML page of the Markdown (CommonMark with tables, by markdown-it-py)."""
+    from markdown_it import MarkdownIt
+
+    body = MarkdownIt("commonmark").enable("table").render(markdown)
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>stepcast report</title>"
+        f"<style>{STYLE}</style></head><body>\n{body}</body></html>\n"
+    )
+
+
+def _cell(s: dict[str, float]) -> str:
+    return (
+        f"{s['position_mean_cm']:.2f} ± {s['position_std_cm']:.2f} cm, "
+        f"{s['yaw_mean_deg']:.2f} ± {s['yaw_std_deg']:.2f}°"
+    )
+
+
+def _introduction(results: Results) -> list[str]:
+    config, m = results.config, results.metrics
+    per_robot = ", ".join(f"{r}: {n}" for r, n in m["steps"]["per_robot"].items())
+    return [
+        "# stepcast: footstep prediction on KidSize robots",
+        "",
+        f"The paper's experiments (Sec. 7) on simulated robots {', '.join(config.robots)}: "
+        f"{config.minutes:g} minutes of random commands each, seed {config.seed}. "
+        f"{m['steps']['usable']} usable steps ({per_robot}; the paper had about 3000). Errors: "
+        "mean ± standard deviation of the footstep position (Euclidean, support foot frame) and "
+        "yaw, predicted against measured by motion capture.",
+    ]
+
+
+def _prediction(m: dict) -> list[str]:
+    lines = [
+        "",
+        "## Prediction error",
+        "",
+        "| data | folds | " + " | ".join(PREDICTORS) + " | learned error vs kinematic |",
+        "|---|---|" + "---|" * len(PREDICTORS) + "---|",
+    ]
+    for row in m["table"]:
+        gain = 1 - row["learned"]["position_mean_cm"] / row["kinematic"]["position_mean_cm"]
+        lines.append(
+            f"| {row['data']} | {row['folds']} | "
+            + " | ".join(_cell(row[n]) for n in PREDICTORS)
+            + f" | {100 * abs(gain):.0f} % {'lower' if gain > 0 else 'higher'} |"
+        )
+    full = {r["folds"]: r for r in m["table"] if r["data"] == "full set"}
+    if "random" in full and "blocks" in full:
+        a = full["random"]["learned"]["position_mean_cm"]
+        b = full["blocks"]["learned"]["position_mean_cm"]
+        lines += [
+            "",
+            f"The paper's random folds give the learned model {a:.2f} cm on the full set; folds "
+            f"of contiguous time give {b:.2f} cm: random folds flatter it by {100 * (b - a) / b:.0f} %.",
+        ]
+    return lines
+
+
+def _exhaustion(m: dict) -> list[str]:
+    lines = [
+        "",
+        "## Does the linear model exhaust the data?",
+        "",
+        "Residuals of the linear model against the stepping leg's angles (Pearson r, paper Table 1):",
+        "",
+        "| residual | roll | pitch | yaw |",
+        "|---|---|---|---|",
+    ]
+    for axis, row in m["correlations"].items():
+        lines.append(
+            f"| {axis} | " + " | ".join(f"{row[a]:+.2f}" for a in ("roll", "pitch", "yaw")) + " |"
+        )
+    lines += ["", "Other models, same folds (contiguous time):", "", "| model | error |"]
+    lines += ["|---|---|"] + [f"| {name} | {_cell(s)} |" for name, s in m["models"].items()]
+    linear = m["models"]["linear (paper)"]["position_mean_cm"]
+    best_name, best = min(
+        ((n, s["position_mean_cm"]) for n, s in m["models"].items()), key=lambda x: x[1]
+    )
+    if best_name == "linear (paper)":
+        return [
+            *lines,
+            "",
+            "The paper's linear model is the best of these: it exhausts what these models find.",
+        ]
+    excess = 100 * (linear - best) / best
+    axis, angle, r = max(
+        ((a, g, v) for a, row in m["correlations"].items() for g, v in row.items()),
+        key=lambda x: abs(x[2]),
+    )
+    return [
+        *lines,
+        "",
+        f"The best model here is '{best_name}', {best:.2f} cm; the paper's lines are {excess:.0f} % "
+        f"above it{' (within 10 %)' if excess <= 10 else ''}. Where: the {axis} residual of the lines "
+        f"correlates with the stepping leg's {angle} (r = {r:+.2f}). The paper assumes each axis "
+        f"depends on one leg angle; on these robots a turning step (leg yaw) also moves the foot "
+        f"sideways, a coupling that independent 1-D lines cannot represent.",
+    ]
+
+
+def _drift(m: dict) -> list[str]:
+    lines = [
+        "",
+        "## Drift over 5 s of dead reckoning",
+        "",
+        "| predictor | windows | position | yaw |",
+        "|---|---|---|---|",
+    ]
+    return lines + [
+        f"| {name} | {d['windows']} | {d['position_mean_cm']:.1f} cm | {d['yaw_mean_deg']:.1f}° |"
+        for name, d in m["drift_5s"].items()
+    ]
+
+
+def _step_size(m: dict) -> list[str]:
+    share = m["step_size"]
+    return [
+        "",
+        "## Step size",
+        "",
+        f"Mean step size (distance from the halt-pose footstep): {share['mean_cm']:.1f} cm. "
+        "Mean error as a share of it: "
+        + ", ".join(f"{n} {100 * share[f'{n}_error_share']:.0f} %" for n in PREDICTORS)
+        + ".",
+    ]
+
+
+def _planning(results: Results) -> list[str]:
+    plan = results.metrics["planning"]["summary"]
+    low, high = TARGET_DISTANCE
+    lines = [
+        "",
+        "## Footstep planning to a target (beyond the paper)",
+        "",
+        f"{results.config.planning_targets} random targets per robot, {low:g}-{high:g} m away with "
+        "any heading, for either foot; walked in closed loop, re-planning from every measured "
+        f"footstep. A hit is within {100 * HIT_POSITION:g} cm (half a tennis ball) and "
+        f"{np.degrees(HIT_YAW):g} degrees; a fall is a miss. The falls are the open-loop gait's; "
+        "the next column leaves them out.",
+        "",
+        "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | heading mean / p95 | steps (median) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for robot, methods in plan.items():
+        for method, r in methods.items():
+            lines.append(
+                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
+                f"{100 * r['hit_share_standing']:.0f} % | "
+                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
+                f"{r['yaw_mean_deg']:.2f} / {r['yaw_p95_deg']:.2f}° | {r['steps_median']:.0f} |"
+            )
+    tighter = [f"{cm:g}" for cm in TIGHTER_CM]  # the keys of hit_share_within_cm
+    lines += [
+        "",
+        f"The same walks at tighter position tolerances (heading within {np.degrees(HIT_YAW):g} degrees):",
+        "",
+        "| robot | method | " + " | ".join(f"within {cm} cm" for cm in tighter) + " |",
+        "|---|---|" + "---|" * len(tighter),
+    ]
+    for robot, methods in plan.items():
+        for method, r in methods.items():
+            shares = (r["hit_share_within_cm"][cm] for cm in tighter)
+            lines.append(
+                f"| {robot} | {method} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |"
+            )
+    return lines
+
+
+def _detection(m: dict) -> list[str]:
+    lines = [
+        "",
+        "## Step detection against ground truth",
+        "",
+        "| session | precision | recall (seen) | timing | position | yaw |",
+        "|---|---|---|---|---|---|",
+    ]
+    return lines + [
+        f"| {name} | {d['precision']:.3f} | {d['recall_observable']:.3f} | "
+        f"{d['timing_median_frames']:.0f} frames | {1000 * d['position_median']:.1f} mm | "
+        f"{np.degrees(d['yaw_median']):.2f}° |"
+        for name, d in m["detection"].items()
+    ]
+
+
+def _figures() -> list[str]:
+    return ["", "## Figures", ""] + [
+        f"![{title}](figures/{name})\n\n*{title}*\n" for name, title in FIGURES
+    ]
+
+
+def _times(times: dict[str, float]) -> list[str]:
+    lines = ["## Time of each stage", "", "| stage | seconds |", "|---|---|"]
+    return lines + [f"| {stage} | {seconds:.1f} |" for stage, seconds in times.items()]

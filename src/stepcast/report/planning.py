@@ -1,0 +1,183 @@
+"""The planning evaluation: every planner on the same random targets, walked in the simulator."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.atomic import atomic_directory, write_json
+from stepcast.gait.cpg import LEGS
+from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
+from stepcast.plan.footstep_model import FootstepModel
+from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
+from stepcast.predict.base import Predictor
+from stepcast.robot.individuals import Individual, load_individual
+from stepcast.sim.walker import Walker
+
+METHODS = ("planner, learned model", "planner, kinematic model", "naive controller")
+TARGET_DISTANCE = (0.5, 2.0)  # [m] from the start
+
+
+def random_targets(
+    n: int, rng: np.random.Generator
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Targets 0.5-2 m from the start in any direction, with any heading, for either foot."""
+    distance = rng.uniform(*TARGET_DISTANCE, n)
+    direction = rng.uniform(-math.pi, math.pi, n)
+    heading = rng.uniform(-math.pi, math.pi, n)
+    targets = np.column_stack([distance * np.cos(direction), distance * np.sin(direction), heading])
+    return targets, rng.integers(0, 2, n)
+
+
+def _walks(job: tuple) -> list[dict[str, object]]:
+    """Worker: one robot and one method over a list of targets (runs in a process)."""
+    robot, method, predictor, targets, legs, seed, seed_offset, config = job
+    individual = load_individual(robot)
+    planner = (
+        None
+        if predictor is None
+        else FootstepPlanner(FootstepModel(predictor, individual.gait), config)
+    )
+    out = []
+    for i, (target, leg) in enumerate(zip(targets, legs, strict=True), start=seed_offset):
+        walker = Walker(individual, rng=np.random.default_rng([seed, i]))
+        walk = walk_to(walker, planner, target, int(leg))
+        out.append(
+            {
+                "robot": robot,
+                "method": method,
+                "target": i,
+                "leg": int(leg),
+                "steps": walk.steps,
+                "position_error": walk.position_error,
+                "yaw_error": walk.yaw_error,
+                "hit": walk.hit,
+                "fell": walk.fell,
+            }
+        )
+    return out
+
+
+def evaluate_planning(
+    predictors: dict[str, dict[str, Predictor]],
+    n_targets: int,
+    seed: int,
+    workers: int = 2,
+    config: PlannerConfig | None = None,
+) -> list[dict[str, object]]:
+    """Every method on the same ``n_targets`` random targets for each robot.
+
+    Args:
+        predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
+        config: the planners' settings (``PlannerConfig()`` when None); the naive controller has
+            none.
+
+    Returns:
+        One row per walk (robot, method, target, steps, errors [m, rad], hit, fell).
+    """
+    targets, legs = random_targets(n_targets, np.random.default_rng(seed))
+    jobs = []
+    for robot, preds in predictors.items():
+        for method, predictor in zip(
+            METHODS, (preds["learned"], preds["kinematic"], None), strict=True
+        ):
+            # split each job in two so that both workers stay busy
+            half = n_targets // 2
+            for lo, hi in ((0, half), (half, n_targets)):
+                jobs.append(
+                    (robot, method, predictor, targets[lo:hi], legs[lo:hi], seed, lo, config)
+                )
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(_walks, jobs))
+    return [row for part in results for row in part]
+
+
+def _method_summary(mine: list[dict[str, object]]) -> dict[str, object]:
+    done = [r for r in mine if math.isfinite(r["position_error"])]
+    pos = np.array([r["position_error"] for r in done]) * 100
+    yaw = np.degrees([r["yaw_error"] for r in done])
+    return {
+        "targets": len(mine),
+        "hit_share": float(np.mean([r["hit"] for r in mine])),
+        "falls": int(sum(r["fell"] for r in mine)),
+        # the gait's falls taken out: how often the footsteps themselves were good enough
+        "hit_share_standing": float(np.mean([r["hit"] for r in done])) if done else math.nan,
+        # the share hit at tighter tolerances (heading still within HIT_YAW)
+        "hit_share_within_cm": {
+            f"{cm:g}": float(
+                np.mean([is_hit(r["position_error"], r["yaw_error"], cm / 100) for r in mine])
+            )
+            for cm in TIGHTER_CM
+        },
+        "position_mean_cm": float(pos.mean()) if len(pos) else math.nan,
+        "position_p95_cm": float(np.percentile(pos, 95)) if len(pos) else math.nan,
+        "yaw_mean_deg": float(np.mean(yaw)) if len(yaw) else math.nan,
+        "yaw_p95_deg": float(np.percentile(yaw, 95)) if len(yaw) else math.nan,
+        "steps_median": float(np.median([r["steps"] for r in mine])),
+    }
+
+
+def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
+    """Per robot and method: final position error (mean, 95th percentile) [cm], heading error
+    [deg], steps, share of targets hit (``plan.closed_loop.is_hit``), falls, and the share hit of
+    the walks that did not fall."""
+    out: dict[str, dict[str, dict[str, object]]] = {}
+    for robot in sorted({r["robot"] for r in rows}):
+        out[robot] = {}
+        for method in METHODS:
+            mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
+            if mine:
+                out[robot][method] = _method_summary(mine)
+    return out
+
+
+def plan_and_walk(
+    individual: Individual,
+    predictor: Predictor,
+    target: NDArray[np.float64],
+    target_leg: int,
+    seed: int,
+) -> Walk:
+    """Walk ``individual`` in the simulator to put ``target_leg`` on ``target`` with a planner on
+    ``predictor``; the target is checked (finite, not under the other foot) before any walking."""
+    walker = Walker(individual, rng=np.random.default_rng(seed))
+    check_target(target, walker.feet(), target_leg)
+    planner = FootstepPlanner(FootstepModel(predictor, individual.gait))
+    return walk_to(walker, planner, target, target_leg)
+
+
+def write_walk(out: Path, walk: Walk, about: dict[str, object]) -> None:
+    """The directory ``out``, atomically: ``plan.json`` (``about``, the first plan, the footsteps
+    walked, the result) and ``plan.png`` (``figures.plot_walk``)."""
+    import matplotlib.pyplot as plt
+
+    from stepcast.report.figures import plot_walk, save_figure
+
+    def footsteps(points: list[tuple[int, float, float, float]]) -> list[dict[str, object]]:
+        return [{"leg": LEGS[leg], "x": x, "y": y, "yaw": yaw} for leg, x, y, yaw in points]
+
+    doc = {
+        **about,
+        "target": {
+            "x": walk.target[0],
+            "y": walk.target[1],
+            "yaw": walk.target[2],
+            "foot": LEGS[walk.target_leg],
+        },
+        "first_plan": footsteps(walk.first_plan),
+        "walked": footsteps(walk.walked),
+        "steps": walk.steps,
+        "fell": walk.fell,
+        "final_position_error_m": None if walk.final is None else walk.position_error,
+        "final_yaw_error_rad": None if walk.final is None else walk.yaw_error,
+        "hit": walk.hit,
+    }
+    with atomic_directory(out) as tmp:
+        write_json(tmp / "plan.json", doc)
+        fig, ax = plt.subplots(figsize=(7, 6))
+        plot_walk(walk, ax)
+        save_figure(fig, tmp / "plan.png")

@@ -1,0 +1,264 @@
+"""``stepcast reproduce``: the paper's experiments on both robots, from simulation to report.
+
+Stages: simulate (both robots in parallel processes), steps (capture -> footsteps), fit, experiments,
+planning, figures, report. Everything lands in one output directory, written atomically.
+``metrics.json`` holds no timings, so the same seed gives the same file on the same machine and
+build; the report lists the time of each stage. Schema of ``metrics.json``: ``docs/metrics.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from stepcast.atomic import atomic_directory, write_json
+from stepcast.errors import InvalidConfigError
+from stepcast.gait.control import GaitConfig
+from stepcast.predict.base import Predictor
+from stepcast.predict.fit import FittedModel, fit_predictor
+from stepcast.predict.kinematic import KinematicPredictor
+from stepcast.predict.validation import PREDICTORS, Errors, evaluate, make_predictors, usable_steps
+from stepcast.report.experiments import (
+    drift,
+    learning_curve,
+    model_comparison,
+    paper_table,
+    residual_correlations,
+    step_sizes,
+)
+from stepcast.robot.individuals import Individual, load_individual
+
+METRICS_FORMAT = "stepcast-metrics/1"
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    minutes: float = 5.0  # simulated walking per robot [min]
+    seed: int = 1
+    robots: tuple[str, ...] = ("ariane", "conny")
+    transfer_steps: int = 500
+    learning_sizes: tuple[int, ...] = (20, 50, 100, 200, 500, 1000)
+    planning_targets: int = 100  # random targets per robot for the footstep planner
+    workers: int = 2
+
+    def __post_init__(self) -> None:
+        if not 0 < self.minutes <= 60:
+            raise InvalidConfigError(f"minutes={self.minutes}; valid: more than 0, at most 60")
+        if len(self.robots) < 1:
+            raise InvalidConfigError("reproduce needs at least one robot")
+
+    @classmethod
+    def quick(cls, seed: int = 1) -> ReproduceConfig:
+        return cls(
+            minutes=0.6,
+            seed=seed,
+            transfer_steps=100,
+            learning_sizes=(20, 50, 100),
+            planning_targets=6,
+        )
+
+
+@dataclass(frozen=True)
+class Experiments:
+    """The paper's experiments on the usable steps of every robot."""
+
+    table: list[dict[str, object]]  # rows of the paper's table (``experiments.paper_table``)
+    correlations: dict[str, dict[str, float]]  # paper Table 1
+    models: dict[str, dict[str, float]]  # the lines against richer models
+    learning_curve: dict[int, dict[str, float]]
+    drift_5s: dict[str, dict[str, float]]
+    step_size: dict[str, float]
+    sizes: NDArray[np.float64]  # per step [m], for the figures
+    errors: dict[str, Errors]  # per step, of predictors fitted on all the steps
+    predictors: dict[str, Predictor]  # those predictors
+
+    def metrics(self) -> dict[str, object]:
+        return {
+            "table": self.table,
+            "correlations": self.correlations,
+            "models": self.models,
+            "learning_curve": self.learning_curve,
+            "drift_5s": self.drift_5s,
+            "step_size": self.step_size,
+        }
+
+
+@dataclass(frozen=True)
+class Planning:
+    summary: dict[str, dict[str, dict[str, object]]]  # ``planning.summarise_planning``
+    rows: list[dict[str, object]]  # one per walk
+
+
+@dataclass(frozen=True)
+class Results:
+    """Everything one run of ``reproduce`` found; ``metrics`` is what ``metrics.json`` holds."""
+
+    config: ReproduceConfig
+    metrics: dict[str, object]
+    steps: pd.DataFrame  # the usable steps
+    gaits: dict[str, GaitConfig]
+    experiments: Experiments
+    planning: Planning
+    times: dict[str, float]  # [s] per stage
+
+
+class _Stages:
+    """Times each stage and reports it to an optional progress callback."""
+
+    def __init__(self, report: Callable[[str, str], None] | None) -> None:
+        self.times: dict[str, float] = {}
+        self.report = report or (lambda stage, state: None)
+
+    def run(self, name: str, work: Callable[[], object]) -> object:
+        self.report(name, "start")
+        start = time.perf_counter()
+        result = work()
+        self.times[name] = time.perf_counter() - start
+        self.report(name, "done")
+        return result
+
+
+def _simulate_one(robot: str, minutes: float, seed: int, out: str) -> str:
+    from stepcast.sim.session import walk_session
+
+    walk_session(load_individual(robot), minutes, seed, Path(out))
+    return out
+
+
+def simulate_sessions(config: ReproduceConfig, folder: Path) -> list[Path]:
+    """One session per robot, in parallel processes."""
+    names = [f"{robot}-{config.seed}" for robot in config.robots]
+    with ProcessPoolExecutor(max_workers=max(1, min(config.workers, len(names)))) as pool:
+        futures = [
+            pool.submit(_simulate_one, robot, config.minutes, config.seed, str(folder / name))
+            for robot, name in zip(config.robots, names, strict=True)
+        ]
+        return [Path(f.result()) for f in futures]
+
+
+def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, dict]]:
+    """The steps of every session, and its step detection against ground truth."""
+    from stepcast.sim.session import detection_report, session_steps
+
+    steps = pd.concat([session_steps(d) for d in directories], ignore_index=True)
+    return steps, {d.name: detection_report(d) for d in directories}
+
+
+def run_experiments(
+    steps: pd.DataFrame, gaits: dict[str, GaitConfig], config: ReproduceConfig, rng
+) -> Experiments:
+    """The paper's table, Table 1, richer models, learning curve, drift and step sizes."""
+    pooled_gait = gaits[config.robots[0]]
+    same_config = len({gaits[r] for r in config.robots}) == 1
+    sizes = step_sizes(steps, pooled_gait)
+    predictors = make_predictors(steps, pooled_gait)
+    errs = evaluate(predictors, steps)
+    table = paper_table(steps, gaits, rng, config.transfer_steps) if same_config else []
+    correlations = residual_correlations(steps, pooled_gait)
+    models = model_comparison(steps, pooled_gait, rng)
+    curve = learning_curve(steps, pooled_gait, list(config.learning_sizes), rng)
+    return Experiments(
+        table=table,
+        correlations=correlations,
+        models=models,
+        learning_curve=curve,
+        drift_5s=drift(steps, predictors),
+        step_size={
+            "mean_cm": float(100 * sizes.mean()),
+            **{
+                f"{name}_error_share": float(errs[name][0].mean() / sizes.mean())
+                for name in PREDICTORS
+            },
+        },
+        sizes=sizes,
+        errors=errs,
+        predictors=predictors,
+    )
+
+
+def run_planning(
+    models: dict[str, FittedModel], gaits: dict[str, GaitConfig], config: ReproduceConfig
+) -> Planning:
+    """The planners with each robot's learned model and the kinematic model, and the naive
+    controller, on the same random targets."""
+    from stepcast.report.planning import evaluate_planning, summarise_planning
+
+    predictors = {
+        robot: {"learned": model.predictor, "kinematic": KinematicPredictor(gaits[robot])}
+        for robot, model in models.items()
+    }
+    rows = evaluate_planning(predictors, config.planning_targets, config.seed, config.workers)
+    return Planning(summarise_planning(rows), rows)
+
+
+def _jsonable(value: object) -> object:
+    """JSON keys are strings (the learning curve's are step counts)."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def reproduce(
+    out: Path,
+    config: ReproduceConfig | None = None,
+    report: Callable[[str, str], None] | None = None,
+) -> Results:
+    """Run every stage and write the results directory ``out``; returns what it found."""
+    from stepcast import __version__
+    from stepcast.report.document import write_figures, write_report
+
+    config = config or ReproduceConfig()
+    individuals: dict[str, Individual] = {r: load_individual(r) for r in config.robots}
+    gaits = {robot: ind.gait for robot, ind in individuals.items()}
+    stages = _Stages(report)
+    total_start = time.perf_counter()
+    with atomic_directory(Path(out)) as tmp:
+        (tmp / "sessions").mkdir()
+        directories = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
+        all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
+        all_steps.to_parquet(tmp / "steps.parquet", index=False)
+        steps = usable_steps(all_steps)
+        rng = np.random.default_rng(config.seed)
+
+        def fit() -> dict[str, FittedModel]:
+            (tmp / "models").mkdir()
+            models = {robot: fit_predictor(steps, individuals[robot]) for robot in config.robots}
+            for robot, model in models.items():
+                model.save(tmp / "models" / f"{robot}.json")
+            return models
+
+        models = stages.run("fit", fit)
+        experiments = stages.run("experiments", lambda: run_experiments(steps, gaits, config, rng))
+        planning = stages.run("planning", lambda: run_planning(models, gaits, config))
+        pd.DataFrame(planning.rows).to_parquet(tmp / "planning.parquet", index=False)
+        counts = {robot: int((steps["robot"] == robot).sum()) for robot in config.robots}
+        metrics = _jsonable(
+            {
+                "format": METRICS_FORMAT,
+                "config": dataclasses.asdict(config),
+                "stepcast": __version__,
+                "steps": {"detected": len(all_steps), "usable": len(steps), "per_robot": counts},
+                "detection": detection,
+                **experiments.metrics(),
+                "planning": {"summary": planning.summary},
+            }
+        )
+        write_json(tmp / "metrics.json", metrics)
+        results = Results(config, metrics, steps, gaits, experiments, planning, stages.times)
+        stages.run("figures", lambda: write_figures(tmp / "figures", results))
+        stages.times["total"] = time.perf_counter() - total_start
+        write_report(tmp, results)
+    return results
+
+
+__all__ = ["ReproduceConfig", "Results", "reproduce"]

@@ -1,0 +1,91 @@
+"""The nominal KidSize robot: dimensions, masses, servos and marker layout (DESIGN 4).
+
+``RobotDimensions`` is the single source of truth: the MuJoCo model (``mjcf``), the closed-form
+kinematics (``kinematics``) and the motion-capture marker layout (``markers``) are all built
+from it. The nominal
+instance is the "CAD" robot that the kinematic predictor knows; an individual (``individuals``) is a
+perturbed copy of it plus imperfections that only the simulator sees.
+
+Frames: the trunk frame sits at the pelvis, x forward, y left, z up. Each hip's three joint axes
+(yaw, roll, pitch) intersect at the hip point; the ankle's two axes (pitch, roll) intersect at the
+ankle point; the sole centre is ``ankle_height`` below the ankle point and ``foot_forward`` ahead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+from stepcast.errors import InvalidConfigError
+
+
+@dataclass(frozen=True)
+class RobotDimensions:
+    """Dimensions [m], masses [kg] and servo properties of a KidSize humanoid."""
+
+    thigh_length: float = 0.13  # hip point to knee axis [m]
+    shank_length: float = 0.13  # knee axis to ankle point [m]
+    hip_offset_y: float = 0.06  # lateral distance of each hip point from the trunk midline [m]
+    hip_drop: float = 0.03  # hip points below the pelvis origin [m]
+    ankle_height: float = 0.032  # ankle point above the sole [m]
+    foot_length: float = 0.12  # [m]
+    foot_width: float = 0.07  # [m]
+    foot_thickness: float = 0.012  # [m]
+    foot_forward: float = 0.01  # sole centre ahead of the ankle point [m]
+    trunk_size: tuple[float, float, float] = (0.075, 0.12, 0.17)  # box depth, width, height [m]
+    head_radius: float = 0.05  # [m]
+    neck_length: float = 0.035  # gap between trunk top and head sphere [m]
+    arm_length: float = 0.2  # [m]
+    trunk_mass: float = 1.55  # [kg], includes electronics and battery
+    head_mass: float = 0.25  # [kg]
+    arm_mass: float = 0.15  # each [kg]
+    hip_yaw_mass: float = 0.05  # [kg]
+    hip_roll_mass: float = 0.1  # [kg]
+    thigh_mass: float = 0.2  # [kg]
+    shank_mass: float = 0.15  # [kg]
+    ankle_mass: float = 0.08  # [kg]
+    foot_mass: float = 0.12  # [kg]
+    servo_gain: float = 80.0  # position servo proportional gain [N m/rad]
+    servo_torque: float = 5.0  # servo torque limit [N m]
+    servo_speed: float = 6.0  # servo no-load speed limit [rad/s]
+    rotor_inertia: float = 0.01  # servo rotor inertia reflected through the gears [kg m^2]
+    joint_damping: float = 0.6  # servo back-EMF and gear friction, viscous [N m s/rad]
+    foot_friction: float = 1.0  # sliding friction coefficient of the sole [1]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            values = value if isinstance(value, tuple) else (value,)
+            for v in values:
+                if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                    raise InvalidConfigError(
+                        f"robot dimension {f.name}={value!r} must be a positive finite number"
+                    )
+        if not 0.5 <= self.thigh_length / self.shank_length <= 2.0:
+            raise InvalidConfigError(
+                f"thigh_length/shank_length = {self.thigh_length / self.shank_length:.2f} is "
+                "implausible; valid: 0.5 to 2"
+            )
+
+    @property
+    def leg_length(self) -> float:
+        """Hip point to sole with straight legs [m]."""
+        return self.thigh_length + self.shank_length + self.ankle_height
+
+    @property
+    def total_mass(self) -> float:
+        legs = (
+            self.hip_yaw_mass
+            + self.hip_roll_mass
+            + self.thigh_mass
+            + self.shank_mass
+            + self.ankle_mass
+            + self.foot_mass
+        )
+        return self.trunk_mass + self.head_mass + 2 * self.arm_mass + 2 * legs
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+NOMINAL = RobotDimensions()

@@ -1,0 +1,48 @@
+"""The motion-capture marker layout of stepcast's robots: groups on the head, hip and feet (DESIGN 5.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.gait.cpg import LEGS
+from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+
+#: Marker groups: label prefix and marker positions in the named body's frame [m]. Each group is
+#: rigid, non-collinear and asymmetric, so that its orientation is observable from its markers.
+#: ``{side}`` is ``l`` or ``r``; the right foot's layout is the left's mirrored in y.
+MARKER_GROUPS: dict[str, tuple[str, str, tuple[tuple[float, float, float], ...]]] = {
+    # group: (label prefix, body, positions)
+    "head": (
+        "HEAD",
+        "head",
+        ((0.035, 0.03, 0.03), (0.035, -0.03, 0.03), (-0.04, 0.025, 0.025), (-0.03, -0.02, 0.045)),
+    ),
+    "hip": ("HIP", "trunk", ((-0.05, 0.045, 0.03), (-0.05, -0.045, 0.03), (0.05, 0.03, 0.03))),
+    "left_foot": (
+        "LFOOT",
+        "left_foot",
+        ((-0.045, 0.025, 0.0), (0.065, 0.0, 0.0), (0.0, 0.04, 0.0)),
+    ),
+    "right_foot": (
+        "RFOOT",
+        "right_foot",
+        ((-0.045, -0.025, 0.0), (0.065, 0.0, 0.0), (0.0, -0.04, 0.0)),
+    ),
+}
+
+
+def marker_labels() -> list[str]:
+    """All marker labels in a fixed order: HEAD1-4, HIP1-3, LFOOT1-3, RFOOT1-3."""
+    return [
+        f"{prefix}{i + 1}"
+        for prefix, _, positions in MARKER_GROUPS.values()
+        for i in range(len(positions))
+    ]
+
+
+def foot_centroid_offset(leg: int, dims: RobotDimensions = NOMINAL) -> NDArray[np.float64]:
+    """Foot marker group's centroid relative to the sole centre, in the foot's frame [m]."""
+    group = "left_foot" if LEGS[leg] == "left" else "right_foot"
+    markers = np.asarray(MARKER_GROUPS[group][2]).mean(axis=0)
+    return markers - np.array([dims.foot_forward, 0.0, -dims.ankle_height])

@@ -1,0 +1,282 @@
+"""Walking sessions: random commands walked by a simulated individual, written as files (DESIGN 9).
+
+A session directory holds (columns in ``docs/files.md``):
+
+- ``session.gait.parquet``: the gait log at the gait rate: time, target and used command, phase,
+  support leg, commanded and measured joint angles, validity.
+- ``session.truth.parquet``: ground truth, one row per foot touch-down with the sole's world pose.
+- ``session.trunk.parquet``: ground truth trunk pose at the gait rate.
+- ``session.json``: robot, seed, configurations, package versions, falls and stumbles.
+- ``session.c3d``: the virtual motion capture of the markers (``capture``), unless disabled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from stepcast.atomic import atomic_directory, write_json
+from stepcast.errors import InvalidConfigError, RecordingError
+from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
+from stepcast.gait.cpg import LEGS
+from stepcast.gait.leg_interface import JOINT_NAMES
+from stepcast.geometry import quat_yaw, wrap_angle
+from stepcast.mocap.c3d import read_c3d, write_c3d
+from stepcast.mocap.groups import GroupMap
+from stepcast.mocap.steps import StepDetector, extract_steps, trajectories
+from stepcast.robot.individuals import Individual
+from stepcast.sim.capture import CaptureConfig, capture_markers
+from stepcast.sim.commands import CommandSchedule, random_commands
+from stepcast.sim.simulator import SessionRecord, SimulationConfig, simulate_session
+from stepcast.sim.truth import match_steps, touchdowns, true_footsteps
+
+GAIT_LOG = "session.gait.parquet"
+TRUTH = "session.truth.parquet"
+TRUNK = "session.trunk.parquet"
+METADATA = "session.json"
+C3D = "session.c3d"
+MAX_MINUTES = 600.0
+DEFAULT_CAPTURE = CaptureConfig()
+JOINT_COLUMNS = [f"{leg}_{joint}" for leg in LEGS for joint in JOINT_NAMES]
+
+
+@dataclass(frozen=True)
+class SessionSummary:
+    """What a user wants to know after a session."""
+
+    robot: str
+    seed: int
+    simulated_seconds: float
+    steps: int
+    falls: int
+    stumbles: int
+    distance: float  # path length of the trunk on the ground, valid ticks only [m]
+
+
+def gait_log_table(rec: SessionRecord) -> pd.DataFrame:
+    """The gait log as a table (one row per gait tick)."""
+    columns: dict[str, np.ndarray] = {"time": rec.time}
+    for i, name in enumerate(COMMAND_FIELDS):
+        columns[f"target_{name}"] = rec.command_target[:, i]
+    for i, name in enumerate(COMMAND_FIELDS):
+        columns[name] = rec.command[:, i]
+    columns["phase"] = rec.phase
+    columns["support"] = np.asarray(LEGS, dtype=object)[rec.support]
+    for i, name in enumerate(JOINT_COLUMNS):
+        columns[f"cmd_{name}"] = rec.joints_commanded[:, i]
+    for i, name in enumerate(JOINT_COLUMNS):
+        columns[f"meas_{name}"] = rec.joints_measured[:, i]
+    columns["valid"] = rec.valid
+    columns["fallen"] = rec.fallen
+    return pd.DataFrame(columns)
+
+
+def trunk_table(rec: SessionRecord) -> pd.DataFrame:
+    p, q = rec.trunk_position, rec.trunk_quaternion
+    return pd.DataFrame(
+        {
+            "time": rec.time,
+            "x": p[:, 0],
+            "y": p[:, 1],
+            "z": p[:, 2],
+            "yaw": quat_yaw(q),
+            "qw": q[:, 0],
+            "qx": q[:, 1],
+            "qy": q[:, 2],
+            "qz": q[:, 3],
+            "valid": rec.valid,
+        }
+    )
+
+
+def truth_table(rec: SessionRecord, sim: SimulationConfig) -> pd.DataFrame:
+    return touchdowns(
+        rec.time,
+        rec.contact_force,
+        rec.sole_position,
+        rec.sole_quaternion,
+        rec.valid,
+        threshold=sim.contact_threshold * rec.body_weight,
+        trunk_position=rec.trunk_position,
+        trunk_quaternion=rec.trunk_quaternion,
+    )
+
+
+def _versions() -> dict[str, str]:
+    names = ["stepcast", "mujoco", "numpy", "pandas", "pyarrow"]
+    out = {}
+    for name in names:
+        try:
+            out[name] = version(name)
+        except Exception:  # a source checkout without metadata
+            out[name] = "unknown"
+    return out
+
+
+def walk_session(
+    individual: Individual,
+    minutes: float,
+    seed: int,
+    out: Path,
+    sim: SimulationConfig | None = None,
+    schedule: CommandSchedule | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    capture: CaptureConfig | None = DEFAULT_CAPTURE,
+) -> SessionSummary:
+    """Simulate a session of random commands and write it to the directory ``out``, atomically.
+
+    The seed's generator draws the commands first, then the capture's noise and occlusions.
+    ``capture=None`` writes no C3D file.
+    """
+    if not (
+        isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES
+    ):
+        raise InvalidConfigError(
+            f"minutes={minutes!r}; valid: more than 0, at most {MAX_MINUTES:g}"
+        )
+    if not (isinstance(seed, int) and seed >= 0):
+        raise InvalidConfigError(f"seed={seed!r}; valid: a non-negative integer")
+    sim = sim or SimulationConfig()
+    rng = np.random.default_rng(seed)
+    commands, segments = random_commands(minutes * 60.0, sim.gait_dt, rng, schedule)
+    rec = simulate_session(individual, commands, sim, progress=progress)
+    truth = truth_table(rec, sim)
+    step = np.linalg.norm(np.diff(rec.trunk_position[:, :2], axis=0), axis=1)
+    distance = float(step[rec.valid[1:] & rec.valid[:-1]].sum())
+    summary = SessionSummary(
+        robot=individual.name,
+        seed=seed,
+        simulated_seconds=float(rec.time[-1]),
+        steps=len(truth),
+        falls=len(rec.falls),
+        stumbles=len(rec.stumbles),
+        distance=distance,
+    )
+    metadata = {
+        "format": "stepcast-session/1",
+        "robot": individual.to_dict(),
+        "seed": seed,
+        "minutes": minutes,
+        "simulation": dataclasses.asdict(sim),
+        "capture": dataclasses.asdict(capture) if capture is not None else None,
+        "schedule": dataclasses.asdict(schedule or CommandSchedule()),
+        "segments": [{"time": t, "kind": kind} for t, kind in segments],
+        "falls": rec.falls,
+        "stumbles": rec.stumbles,
+        "body_weight": rec.body_weight,
+        "summary": dataclasses.asdict(summary),
+        "versions": _versions(),
+        "clock": "row k of the gait log and trunk tables is time (k + 1) * gait_dt after the start",
+    }
+    with atomic_directory(out) as tmp:
+        gait_log_table(rec).to_parquet(tmp / GAIT_LOG, index=False)
+        truth.to_parquet(tmp / TRUTH, index=False)
+        trunk_table(rec).to_parquet(tmp / TRUNK, index=False)
+        write_json(tmp / METADATA, metadata)
+        if capture is not None:
+            captured = capture_markers(rec.markers, sim.capture_rate, rng, capture)
+            write_c3d(tmp / C3D, captured, sim.capture_rate)
+    return summary
+
+
+def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.DataFrame:
+    """Steps of a stepcast session directory, from its C3D and gait log, with ground truth.
+
+    Each detected step is matched to the true touch-down of the same foot within 0.1 s; its true
+    footstep fills the ``true_*`` columns (NaN where none matches).
+    """
+    directory = Path(directory)
+    for name in (C3D, GAIT_LOG, METADATA):
+        if not (directory / name).is_file():
+            raise RecordingError(f"{directory} is not a stepcast session: {name} is missing")
+    meta = json.loads((directory / METADATA).read_text(encoding="utf-8"))
+    recording = read_c3d(directory / C3D)
+    groups = GroupMap.stepcast().resolve(recording)
+    steps = extract_steps(
+        recording,
+        groups,
+        detector,
+        pd.read_parquet(directory / GAIT_LOG),
+        GaitConfig.from_dict(meta["robot"]["gait"]),
+    )
+    steps.insert(0, "session", directory.name)
+    steps.insert(0, "robot", meta["robot"]["name"])
+    if (directory / TRUTH).is_file():
+        steps = attach_truth(steps, pd.read_parquet(directory / TRUTH))
+    return steps
+
+
+TRUE_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw", "p_x", "p_y", "p_yaw")
+
+
+def attach_truth(steps: pd.DataFrame, truth: pd.DataFrame, tolerance: float = 0.1) -> pd.DataFrame:
+    """Add ``true_time`` and ``true_{q,p}_*`` of the matched true touch-down to each step."""
+    needed = ("other_x", "other_qw", "trunk_yaw")
+    if any(name not in truth.columns for name in needed):
+        raise RecordingError(
+            f"the session's {TRUTH} lacks {', '.join(n for n in needed if n not in truth.columns)}: "
+            "it was written by an older stepcast; simulate the session again"
+        )
+    true = true_footsteps(truth)
+    match = match_steps(
+        steps["time"].to_numpy(),
+        steps["leg"].to_numpy(),
+        true["time"].to_numpy(),
+        true["leg"].to_numpy(),
+        tolerance,
+    )
+    out = steps.copy()
+    found = match >= 0
+    for name in ("time", *TRUE_COLUMNS):
+        values = np.full(len(out), np.nan)
+        values[found] = true[name].to_numpy()[match[found]]
+        out[f"true_{name}"] = values
+    return out
+
+
+def detection_report(directory: Path, detector: StepDetector | None = None) -> dict[str, float]:
+    """Step detection and footsteps of a session measured against its ground truth.
+
+    Recall is given twice: over every valid true touch-down, and over those the capture could
+    see (hip and both feet tracked from ``lookback`` before to 5 frames after the touch-down; long
+    occlusions hide the others). Errors are over matched steps: timing in capture frames,
+    footstep position (q, trunk frame) in [m], footstep yaw (q) in [rad].
+    """
+    detector = detector or StepDetector()
+    directory = Path(directory)
+    steps = session_steps(directory, detector)
+    truth = pd.read_parquet(directory / TRUTH)
+    recording = read_c3d(directory / C3D)
+    traj = trajectories(recording, GroupMap.stepcast().resolve(recording), detector)
+    lookback = round(detector.lookback * recording.rate)
+    frames = np.array([recording.frame_of(t) for t in truth["time"]], dtype=np.int64)
+    seen = np.array(
+        [np.isfinite(traj.score[max(0, f - lookback) : f + 6]).all() for f in frames], dtype=bool
+    )
+    matched = steps["true_time"].notna().to_numpy()
+    timing = np.abs(steps["time"] - steps["true_time"]).to_numpy()[matched] * recording.rate
+    position = np.hypot(
+        steps["q_sagittal"] - steps["true_q_sagittal"], steps["q_lateral"] - steps["true_q_lateral"]
+    ).to_numpy()[matched]
+    yaw = np.abs(wrap_angle(steps["q_yaw"] - steps["true_q_yaw"]))[matched]
+    return {
+        "detected": len(steps),
+        "true": len(truth),
+        "observable": int(seen.sum()),
+        "precision": float(matched.mean()) if len(steps) else float("nan"),
+        "recall": float(matched.sum() / len(truth)) if len(truth) else float("nan"),
+        "recall_observable": float(matched.sum() / seen.sum()) if seen.any() else float("nan"),
+        "timing_median_frames": float(np.median(timing)),
+        "position_median": float(np.median(position)),
+        "position_p95": float(np.percentile(position, 95)),
+        "yaw_median": float(np.median(yaw)),
+        "yaw_p95": float(np.percentile(yaw, 95)),
+    }

@@ -1,0 +1,363 @@
+"""The physical system: an individual walking the CPG gait in MuJoCo (DESIGN 4).
+
+One gait tick is the same everywhere: ``gait_schedule`` turns target commands into rate-limited
+commands, phases and joint targets, and ``Body.tick`` applies the servos' speed limit and steps the
+physics. ``simulate_session`` (a whole recorded session, its joint targets computed ahead for every
+tick) and ``walker.Walker`` (closed loop, one tick at a time) both step through them, so a planned
+walk and a recorded session are the same physics by construction. The session's loop over time is
+the one Python loop of stepcast; it fills preallocated buffers by index and returns plain arrays
+(``SessionRecord``), never MuJoCo objects.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from stepcast.errors import InvalidConfigError
+from stepcast.gait.control import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
+from stepcast.gait.cpg import LEGS, support_leg
+from stepcast.geometry import quat_yaw, wrap_angle
+from stepcast.robot.individuals import Individual
+from stepcast.sim.mjcf import ModelIndex, load_model
+
+GRAVITY = 9.81  # [m/s^2]
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Simulation clock, fall detection and reset behaviour."""
+
+    physics_dt: float = 0.002  # MuJoCo time step [s]
+    gait_dt: float = 0.01  # gait loop period: 100 Hz [s]
+    fall_height: float = 0.6  # fall when the pelvis is below this share of its standing height [1]
+    fall_tilt: float = math.radians(45)  # fall when the trunk tilts more than this [rad]
+    stumble_tilt: float = math.radians(15)  # a stumble: tilt beyond this, recovered [rad]
+    settle_time: float = 1.0  # standing still (g = 0) at the start and after each reset [s]
+    start_time: float = 0.3  # after settling, the gait's rhythm ramps in over this time [s]
+    contact_threshold: float = 0.05  # a foot is in contact above this share of body weight [1]
+    capture_rate: float = 100.0  # motion-capture sampling of the marker sites [Hz]
+
+    def __post_init__(self) -> None:
+        if not (0 < self.physics_dt <= 0.01):
+            raise InvalidConfigError(f"physics_dt={self.physics_dt} s; valid: 0 to 0.01 s")
+        ratio = self.gait_dt / self.physics_dt
+        if not (self.gait_dt > 0 and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1):
+            raise InvalidConfigError(
+                f"gait_dt={self.gait_dt} s must be a whole multiple of physics_dt={self.physics_dt} s"
+            )
+        for name in ("fall_height", "contact_threshold"):
+            if not 0 < getattr(self, name) < 1:
+                raise InvalidConfigError(f"{name}={getattr(self, name)}; valid: between 0 and 1")
+        if not 0 < self.stumble_tilt < self.fall_tilt < math.pi / 2:
+            raise InvalidConfigError("need 0 < stumble_tilt < fall_tilt < pi/2 [rad]")
+        frames_per_tick = self.capture_rate * self.gait_dt
+        if not 50.0 <= self.capture_rate <= 500.0 or not (
+            (_is_whole(frames_per_tick) and _is_whole(self.substeps / frames_per_tick))
+            or _is_whole(1.0 / frames_per_tick)
+        ):
+            raise InvalidConfigError(
+                f"capture_rate={self.capture_rate:g} Hz: valid are 50-500 Hz whose frame period is a "
+                f"whole number of physics steps ({self.physics_dt:g} s) and that divides or is "
+                f"divided by the gait period ({self.gait_dt:g} s); for 200 Hz use physics_dt=0.001"
+            )
+        if self.settle_time < 0 or self.start_time < 0:
+            raise InvalidConfigError("settle_time and start_time must not be negative [s]")
+
+    @property
+    def warmup_ticks(self) -> int:
+        """Ticks of settling and gait start after each (re)start; their data are not valid."""
+        return round((self.settle_time + self.start_time) / self.gait_dt)
+
+    @property
+    def substeps(self) -> int:
+        return round(self.gait_dt / self.physics_dt)
+
+    @property
+    def capture_schedule(self) -> tuple[int, int]:
+        """``(chunks per gait tick, gait ticks per capture frame)``; one of the two is 1."""
+        frames_per_tick = self.capture_rate * self.gait_dt
+        if frames_per_tick >= 1 - 1e-9:
+            return round(frames_per_tick), 1
+        return 1, round(1.0 / frames_per_tick)
+
+
+def _is_whole(x: float) -> bool:
+    return abs(x - round(x)) < 1e-9 and round(x) >= 1
+
+
+@dataclass
+class SessionRecord:
+    """Everything one walking session produced, sampled at the gait rate (n ticks).
+
+    All poses are in the world frame; positions in [m], quaternions (w, x, y, z), angles in [rad].
+    """
+
+    time: NDArray[np.float64]  # (n,) [s], time at the end of each tick
+    command_target: NDArray[np.float64]  # (n, 3) the command asked for
+    command: NDArray[np.float64]  # (n, 3) the rate-limited command the gait used
+    phase: NDArray[np.float64]  # (n,) gait phase [rad]
+    support: NDArray[np.int64]  # (n,) support leg of the gait (cpg.LEFT or cpg.RIGHT)
+    joints_commanded: NDArray[np.float64]  # (n, 12) servo set-points after the speed limit [rad]
+    joints_measured: NDArray[np.float64]  # (n, 12) servo encoders [rad]
+    trunk_position: NDArray[np.float64]  # (n, 3)
+    trunk_quaternion: NDArray[np.float64]  # (n, 4)
+    sole_position: NDArray[np.float64]  # (n, 2, 3) sole centres, cpg.LEGS order
+    sole_quaternion: NDArray[np.float64]  # (n, 2, 4)
+    contact_force: NDArray[np.float64]  # (n, 2) normal force on each sole [N]
+    markers: NDArray[np.float64]  # (n_frames, n_markers, 3) true marker site positions [m]
+    marker_time: NDArray[np.float64]  # (n_frames,) [s], frame j at (j + 1) / capture_rate
+    fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
+    valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
+    falls: list[float] = field(default_factory=list)  # fall times [s]
+    stumbles: list[float] = field(default_factory=list)  # recovered stumbles: start times [s]
+    body_weight: float = 0.0  # [N]
+
+    @property
+    def n_ticks(self) -> int:
+        return len(self.time)
+
+
+def gait_schedule(
+    command_target: NDArray[np.float64],
+    gait: GaitConfig,
+    sim: SimulationConfig,
+    g_start: NDArray[np.float64] | tuple[float, float, float] = (0.0, 0.0, 0.0),
+    walked: int = 0,
+    settle: int = 0,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The gait side of ``n`` consecutive ticks: rate-limited commands, phases, joint targets.
+
+    The CPG halts (phase held at 0, activity 0: the halt pose, command 0) for the first ``settle``
+    ticks, then walks: its phase advances by pi f dt per tick from the right swing on, while its
+    activity ramps from 0 to 1 over ``sim.start_time``.
+
+    Args:
+        command_target: shape (n, 3), the wanted command of each tick, in [-1, 1].
+        g_start: the rate-limited command before the first tick, shape (3,).
+        walked: ticks the gait has walked before the first tick (not counting settling).
+        settle: how many of the n ticks stand before the walk starts.
+
+    Returns:
+        ``(command (n, 3), phase (n,) [rad], joint targets (n, 12) [rad])``.
+    """
+    n = len(command_target)
+    wanted = np.array(command_target, dtype=np.float64)
+    wanted[:settle] = 0.0
+    command = limit_rate(wanted, sim.gait_dt, gait.command_rate_limit, g_start)
+    ticks = np.maximum(walked + np.arange(1, n + 1) - settle, 0)
+    phase = wrap_angle(math.pi * gait.step_frequency * sim.gait_dt * ticks)
+    activity = (
+        np.clip(ticks * sim.gait_dt / sim.start_time, 0.0, 1.0)
+        if sim.start_time > 0
+        else ((ticks > 0).astype(float))
+    )
+    return command, phase, joint_targets(command, phase, gait, activity).reshape(n, 12)
+
+
+def standing_pose(individual: Individual, model: mujoco.MjModel, index: ModelIndex) -> NDArray:
+    """qpos of the individual in the halt pose, feet on the floor, at the origin."""
+    data = mujoco.MjData(model)
+    halt = halt_pose(individual.gait).reshape(12)
+    data.qpos[index.servo_qpos] = halt
+    mujoco.mj_kinematics(model, data)
+    sole_z = data.site_xpos[index.sole_sites, 2].min()
+    data.qpos[2] -= sole_z - 0.0005  # soles half a millimetre above the floor
+    return data.qpos.copy()
+
+
+class Body:
+    """An individual in MuJoCo, standing at the origin: the servos and physics of one gait tick.
+
+    ``tick`` applies the servos' speed limit to the joint targets, sets them as the position
+    actuators' set-points and steps the physics for one gait period (in capture chunks).
+    """
+
+    def __init__(self, individual: Individual, sim: SimulationConfig) -> None:
+        self.sim = sim
+        self.model = load_model(individual, sim.physics_dt)
+        self.index = ModelIndex.of(self.model)
+        self.data = mujoco.MjData(self.model)
+        self.qpos_standing = standing_pose(individual, self.model, self.index)
+        self.data.qpos[:] = self.qpos_standing
+        mujoco.mj_forward(self.model, self.data)
+        self.weight = float(self.model.body_subtreemass[self.index.trunk_body]) * GRAVITY  # [N]
+        self.setpoint = self.qpos_standing[self.index.servo_qpos].copy()  # servo set-points [rad]
+        self.max_move = individual.dimensions.servo_speed * sim.gait_dt  # per tick [rad]
+        self.chunks = sim.capture_schedule[0]
+        self.chunk = sim.substeps // self.chunks
+        self.fall_z = sim.fall_height * float(self.qpos_standing[2])
+        self.cos_fall = math.cos(sim.fall_tilt)
+
+    def tick(self, targets: NDArray[np.float64], frames: NDArray[np.float64] | None = None) -> None:
+        """One gait tick toward joint ``targets`` (12,) [rad]; ``frames`` (chunks, n_markers, 3),
+        if given, receives the marker sites after each capture chunk [m]."""
+        model, data = self.model, self.data
+        self.setpoint += np.clip(targets - self.setpoint, -self.max_move, self.max_move)
+        data.ctrl[self.index.actuators] = self.setpoint
+        for c in range(self.chunks):
+            mujoco.mj_step(model, data, nstep=self.chunk)
+            if frames is not None:
+                frames[c] = data.site_xpos[self.index.marker_sites]
+
+    @property
+    def cos_tilt(self) -> float:
+        """Cosine of the trunk's tilt: its z axis dotted with the world's."""
+        return float(self.data.xmat[self.index.trunk_body, 8])
+
+    def fallen(self) -> bool:
+        """The fall test: pelvis too low or trunk tilted too far."""
+        trunk = self.index.trunk_body
+        return bool(self.data.xpos[trunk, 2] < self.fall_z or self.cos_tilt < self.cos_fall)
+
+    def contact_force(self) -> NDArray[np.float64]:
+        """Normal force on each sole [N], ``cpg.LEGS`` order."""
+        return self.data.sensordata[self.index.touch_adr]
+
+    def reset(self) -> None:
+        """Stand the robot up where it fell, facing the way it faced, at rest."""
+        data, model = self.data, self.model
+        x, y = data.qpos[0], data.qpos[1]
+        yaw = float(quat_yaw(data.qpos[3:7]))
+        heading = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = self.qpos_standing
+        data.qpos[0], data.qpos[1] = x, y
+        data.qpos[3:7] = heading
+        mujoco.mj_forward(model, data)
+        self.setpoint[:] = self.qpos_standing[self.index.servo_qpos]
+
+
+def _new_record(
+    command_target: NDArray[np.float64], sim: SimulationConfig, body: Body
+) -> SessionRecord:
+    n = len(command_target)
+    chunks, ticks_per_frame = sim.capture_schedule
+    n_frames = n * chunks // ticks_per_frame
+    return SessionRecord(
+        time=sim.gait_dt * np.arange(1, n + 1),
+        command_target=command_target.copy(),
+        command=np.empty((n, 3)),
+        phase=np.empty(n),
+        support=np.empty(n, dtype=np.int64),
+        joints_commanded=np.empty((n, 12)),
+        joints_measured=np.empty((n, 12)),
+        trunk_position=np.empty((n, 3)),
+        trunk_quaternion=np.empty((n, 4)),
+        sole_position=np.empty((n, 2, 3)),
+        sole_quaternion=np.empty((n, 2, 4)),
+        contact_force=np.empty((n, 2)),
+        markers=np.empty((n_frames, len(body.index.marker_sites), 3)),
+        marker_time=np.arange(1, n_frames + 1) / sim.capture_rate,
+        fallen=np.zeros(n, dtype=bool),
+        valid=np.ones(n, dtype=bool),
+        body_weight=body.weight,
+    )
+
+
+def simulate_session(
+    individual: Individual,
+    command_target: NDArray[np.float64],
+    sim: SimulationConfig | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    frame_every: int = 1,
+) -> SessionRecord:
+    """Walk ``individual`` through a command sequence, one command per gait tick.
+
+    Args:
+        individual: the robot, with its imperfections and gait configuration.
+        command_target: shape (n_ticks, 3), the desired command at each tick, in [-1, 1]; the gait
+            rate-limits it. The session starts (and restarts after each fall) with
+            ``sim.settle_time`` of standing.
+        sim: clock and fall detection; defaults to ``SimulationConfig()``.
+        progress: called as ``progress(done_ticks, n_ticks)`` about once per simulated second.
+        on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
+            it must not change the data.
+
+    Returns:
+        The session's record at the gait rate.
+    """
+    sim = sim or SimulationConfig()
+    command_target = validate_command(command_target).reshape(-1, 3)
+    n = len(command_target)
+    gait = individual.gait
+    body = Body(individual, sim)
+    model, data, index = body.model, body.data, body.index
+    rec = _new_record(command_target, sim, body)
+    settle = round(sim.settle_time / sim.gait_dt)
+    targets = np.empty((n, 12))
+
+    def plan(start: int) -> None:  # the open-loop gait from tick ``start`` on
+        rec.command[start:], rec.phase[start:], targets[start:] = gait_schedule(
+            command_target[start:], gait, sim, settle=min(n - start, settle)
+        )
+
+    plan(0)
+    rec.valid[: sim.warmup_ticks] = False
+    chunks, ticks_per_frame = sim.capture_schedule
+    markers = rec.markers
+    frame = 0
+    servo_qpos, trunk, soles = index.servo_qpos, index.trunk_body, index.sole_sites
+    sole_quat = np.empty(4)
+    cos_stumble, cos_recovered = math.cos(sim.stumble_tilt), math.cos(0.5 * sim.stumble_tilt)
+    stumbling = False
+    report_every = max(1, round(1.0 / sim.gait_dt))
+
+    for k in range(n):
+        captured = (k + 1) % ticks_per_frame == 0
+        body.tick(targets[k], markers[frame : frame + chunks] if captured else None)
+        frame += chunks if captured else 0
+
+        rec.joints_commanded[k] = body.setpoint
+        rec.joints_measured[k] = data.qpos[servo_qpos]
+        rec.trunk_position[k] = data.xpos[trunk]
+        rec.trunk_quaternion[k] = data.xquat[trunk]
+        rec.sole_position[k] = data.site_xpos[soles]
+        for leg in range(2):
+            mujoco.mju_mat2Quat(sole_quat, data.site_xmat[soles[leg]])
+            rec.sole_quaternion[k, leg] = sole_quat
+        rec.contact_force[k] = body.contact_force()
+
+        cos_tilt = body.cos_tilt
+        if body.fallen():
+            rec.falls.append(float(rec.time[k]))
+            rec.fallen[k] = True
+            if stumbling:  # the tilt that led to the fall is not a stumble: it was not recovered
+                rec.stumbles.pop()
+            stumbling = False
+            rec.valid[k : min(n, k + 1 + sim.warmup_ticks)] = False
+            body.reset()
+            if k + 1 < n:
+                plan(k + 1)
+        elif cos_tilt < cos_stumble:
+            if not stumbling:
+                rec.stumbles.append(float(rec.time[k]))
+                stumbling = True
+        elif stumbling and cos_tilt > cos_recovered:
+            stumbling = False
+        if on_frame is not None and k % frame_every == 0:
+            on_frame(model, data)
+        if progress is not None and (k + 1) % report_every == 0:
+            progress(k + 1, n)
+
+    rec.support[:] = support_leg(rec.phase)
+    if progress is not None:
+        progress(n, n)
+    return rec
+
+
+__all__ = [
+    "LEGS",
+    "Body",
+    "SessionRecord",
+    "SimulationConfig",
+    "gait_schedule",
+    "simulate_session",
+    "standing_pose",
+]
