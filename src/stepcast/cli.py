@@ -74,7 +74,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="stepcast", description=__doc__)
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="subcommand", parser_class=_Parser)
+    for add in (
+        _walk_arguments,
+        _steps_arguments,
+        _fit_arguments,
+        _predict_arguments,
+        _reproduce_arguments,
+        _plan_arguments,
+        _render_arguments,
+    ):
+        add(sub)
+    return parser
 
+
+def _walk_arguments(sub: argparse._SubParsersAction) -> None:
     walk = sub.add_parser("walk", help="simulate a walking session of random gait commands")
     walk.add_argument(
         "--robot",
@@ -100,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument("--no-c3d", action="store_true", help="write no motion-capture file")
 
+
+def _steps_arguments(sub: argparse._SubParsersAction) -> None:
     steps = sub.add_parser(
         "steps",
         help="detect steps and footsteps in sessions or C3D recordings",
@@ -115,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     steps.add_argument("--max-gap", type=_non_negative_float, help="longest gap to fill [s]")
     steps.add_argument("--lookback", type=_positive_float, help="swing-foot lookback [s]")
 
+
+def _fit_arguments(sub: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", help="fit the learned footstep predictor to a steps table")
     fit.add_argument("steps", type=Path, help="steps table (.parquet) from 'stepcast steps'")
     fit.add_argument("--out", type=Path, required=True, help="model file to write (.json)")
@@ -124,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
         "default: the steps table's robot",
     )
 
+
+def _predict_arguments(sub: argparse._SubParsersAction) -> None:
     predict = sub.add_parser("predict", help="print the next footstep for a command")
     predict.add_argument("--model", type=Path, required=True, help="model file from 'stepcast fit'")
     predict.add_argument(
@@ -134,12 +153,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     predict.add_argument("--robot", help="check the model against this robot's configuration c")
 
+
+def _reproduce_arguments(sub: argparse._SubParsersAction) -> None:
     reproduce = sub.add_parser("reproduce", help="the paper's experiments on both robots -> report")
     reproduce.add_argument("--out", type=Path, required=True, help="results directory to write")
     reproduce.add_argument("--quick", action="store_true", help="a small version, under a minute")
     reproduce.add_argument("--seed", type=_seed, default=1)
     reproduce.add_argument("--minutes", type=_positive_float, help="walking per robot [min] (5)")
 
+
+def _plan_arguments(sub: argparse._SubParsersAction) -> None:
     plan = sub.add_parser("plan", help="plan footsteps to a target, walk them in simulation")
     plan.add_argument("--robot", default="ariane", help="robot to walk (default: ariane)")
     plan.add_argument(
@@ -157,6 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--seed", type=_seed, default=1, help="seed of the capture noise")
 
+
+def _render_arguments(sub: argparse._SubParsersAction) -> None:
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
     render.add_argument("--out", type=Path, required=True, help="PNG (picture) or GIF (session)")
@@ -173,7 +198,6 @@ def build_parser() -> argparse.ArgumentParser:
         default=(0.6, 0.0, 0.0),
         help="gait command of the picture, SAGITTAL,LATERAL,TURN (0.6,0,0)",
     )
-    return parser
 
 
 def _progress_bar(description: str):

@@ -121,6 +121,17 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _record_metadata(rec: SessionRecord, summary: SessionSummary) -> dict[str, object]:
+    return {
+        "falls": rec.falls,
+        "stumbles": rec.stumbles,
+        "body_weight": rec.body_weight,
+        "summary": dataclasses.asdict(summary),
+        "versions": _versions(),
+        "clock": "row k of the gait log and trunk tables is time (k + 1) * gait_dt after the start",
+    }
+
+
 def walk_session(
     individual: Individual,
     minutes: float,
@@ -169,12 +180,7 @@ def walk_session(
         "capture": dataclasses.asdict(capture) if capture is not None else None,
         "schedule": dataclasses.asdict(schedule or CommandSchedule()),
         "segments": [{"time": t, "kind": kind} for t, kind in segments],
-        "falls": rec.falls,
-        "stumbles": rec.stumbles,
-        "body_weight": rec.body_weight,
-        "summary": dataclasses.asdict(summary),
-        "versions": _versions(),
-        "clock": "row k of the gait log and trunk tables is time (k + 1) * gait_dt after the start",
+        **_record_metadata(rec, summary),
     }
     with atomic_directory(out) as tmp:
         gait_log_table(rec).to_parquet(tmp / GAIT_LOG, index=False)
