@@ -1,7 +1,8 @@
 """Offscreen pictures and animations of a robot walking (MuJoCo renderer, OSMesa without a display).
 
 Sessions store no full MuJoCo state; an animation re-simulates the session's first seconds from its
-metadata, which gives the same motion bit for bit because a session is deterministic in its seed.
+metadata, which gives the same motion because a session is deterministic in its seed (on the same
+machine and build).
 """
 
 from __future__ import annotations
