@@ -3,6 +3,7 @@ import json
 import pandas as pd
 import pytest
 
+from stepcast.atomic import MARKER
 from stepcast.cli import main
 from stepcast.sim.session import C3D, GAIT_LOG, METADATA, TRUNK, TRUTH
 
@@ -19,7 +20,7 @@ def session_dir(tmp_path_factory):
 
 def test_walk_writes_a_complete_session(session_dir):
     assert sorted(p.name for p in session_dir.iterdir()) == sorted(
-        [GAIT_LOG, TRUTH, TRUNK, METADATA, C3D]
+        [GAIT_LOG, TRUTH, TRUNK, METADATA, C3D, MARKER]
     )
     log = pd.read_parquet(session_dir / GAIT_LOG)
     assert len(log) == 1500

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import re
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -70,6 +73,29 @@ def _command(text: str) -> tuple[float, float, float]:
     return values
 
 
+#: a comma-separated list of numbers whose first is negative: a value, not an option
+_NEGATIVE_LIST = re.compile(r"-[0-9.]\S*,\S*")
+
+
+def _negative_values(argv: Sequence[str]) -> list[str]:
+    """``--command -1,0,0`` as ``--command=-1,0,0``: argparse takes "-1,0,0" for an option."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1] in ("--command", "--target") and _NEGATIVE_LIST.fullmatch(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def _force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier output of stepcast's own at --out (never anything else)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="stepcast", description=__doc__)
     parser.add_argument("--version", action="store_true", help="print the version and exit")
@@ -112,6 +138,7 @@ def _walk_arguments(sub: argparse._SubParsersAction) -> None:
         help="motion-capture noise, standard deviation per coordinate [mm]",
     )
     walk.add_argument("--no-c3d", action="store_true", help="write no motion-capture file")
+    _force_argument(walk)
 
 
 def _steps_arguments(sub: argparse._SubParsersAction) -> None:
@@ -129,6 +156,7 @@ def _steps_arguments(sub: argparse._SubParsersAction) -> None:
     steps.add_argument("--velocity-weight", type=_positive_float, help="tau of the score [s]")
     steps.add_argument("--max-gap", type=_non_negative_float, help="longest gap to fill [s]")
     steps.add_argument("--lookback", type=_positive_float, help="swing-foot lookback [s]")
+    _force_argument(steps)
 
 
 def _fit_arguments(sub: argparse._SubParsersAction) -> None:
@@ -140,6 +168,7 @@ def _fit_arguments(sub: argparse._SubParsersAction) -> None:
         help="robot (name or .toml) whose gait config c the model is for; "
         "default: the steps table's robot",
     )
+    _force_argument(fit)
 
 
 def _predict_arguments(sub: argparse._SubParsersAction) -> None:
@@ -160,6 +189,7 @@ def _reproduce_arguments(sub: argparse._SubParsersAction) -> None:
     reproduce.add_argument("--quick", action="store_true", help="a small version, under a minute")
     reproduce.add_argument("--seed", type=_seed, default=1)
     reproduce.add_argument("--minutes", type=_positive_float, help="walking per robot [min] (5)")
+    _force_argument(reproduce)
 
 
 def _plan_arguments(sub: argparse._SubParsersAction) -> None:
@@ -179,12 +209,15 @@ def _plan_arguments(sub: argparse._SubParsersAction) -> None:
         "--out", type=Path, required=True, help="directory for plan.json and plan.png"
     )
     plan.add_argument("--seed", type=_seed, default=1, help="seed of the capture noise")
+    _force_argument(plan)
 
 
 def _render_arguments(sub: argparse._SubParsersAction) -> None:
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
-    render.add_argument("--out", type=Path, required=True, help="PNG (picture) or GIF (session)")
+    render.add_argument(
+        "--out", type=Path, required=True, help="PNG (picture), or GIF or MP4 (session)"
+    )
     render.add_argument("--session", type=Path, help="animate this session directory instead")
     render.add_argument(
         "--seconds",
@@ -198,23 +231,67 @@ def _render_arguments(sub: argparse._SubParsersAction) -> None:
         default=(0.6, 0.0, 0.0),
         help="gait command of the picture, SAGITTAL,LATERAL,TURN (0.6,0,0)",
     )
+    _force_argument(render)
 
 
-def _progress_bar(description: str):
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+class _Progress:
+    """Progress of long work on stderr: a rich bar on a terminal; plain lines (start, every
+    ``every`` seconds, done) when stderr is a log file or a pipe."""
 
-    return Progress(
-        TextColumn(description),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeRemainingColumn(),
-        transient=True,
-    )
+    def __init__(self, description: str, every: float = 10.0) -> None:
+        self.description = description
+        self.every = every
+        self.tty = sys.stderr.isatty()
+        self.bar = None
+        self.last = -math.inf
+
+    def __enter__(self) -> _Progress:
+        if self.tty:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(
+                TextColumn(self.description),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeRemainingColumn(),
+                transient=True,
+                console=Console(stderr=True),
+            )
+            self.bar.__enter__()
+            self.task = self.bar.add_task(self.description, total=1)
+        else:
+            _log(f"{self.description}: started")
+        self.start = time.monotonic()
+        return self
+
+    def update(self, done: float, total: float) -> None:
+        if self.bar is not None:
+            self.bar.update(self.task, completed=done, total=total)
+            return
+        now = time.monotonic()
+        if now - self.last >= self.every and done < total:
+            self.last = now
+            _log(f"{self.description}: {100 * done / max(total, 1):.0f}%")
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+        elif exc[0] is None:
+            _log(f"{self.description}: done in {time.monotonic() - self.start:.0f} s")
+
+
+def _log(line: str) -> None:
+    print(f"stepcast: {line}", file=sys.stderr, flush=True)
+
+
+def _claim(args: argparse.Namespace, kind: str, inputs: Sequence[Path] = ()) -> Path:
+    from stepcast.atomic import claim_output
+
+    return claim_output(args.out, kind, force=args.force, inputs=inputs)
 
 
 def _walk(args: argparse.Namespace) -> int:
-    from rich.console import Console
-
     from stepcast.robot.individuals import load_individual
     from stepcast.sim.capture import CaptureConfig
     from stepcast.sim.session import walk_session
@@ -225,24 +302,21 @@ def _walk(args: argparse.Namespace) -> int:
     )
     capture = None if args.no_c3d else CaptureConfig(noise=args.noise / 1000.0)
     individual = load_individual(args.robot)
-    if args.out.exists() and not args.out.is_dir():
-        raise StepcastError(f"--out {str(args.out)!r} exists and is not a directory")
-    console = Console(stderr=True)
+    _claim(args, "directory")
     start = time.perf_counter()
-    with _progress_bar(f"walking {individual.name}") as bar:
-        task = bar.add_task("walk", total=1)
+    with _Progress(f"walking {individual.name}") as progress:
         summary = walk_session(
             individual,
             args.minutes,
             args.seed,
             args.out,
             sim,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=progress.update,
             capture=capture,
         )
     wall = time.perf_counter() - start
-    console.print(
-        f"[bold]{summary.robot}[/] seed {summary.seed}: {summary.simulated_seconds:.0f} s walked, "
+    print(
+        f"{summary.robot} seed {summary.seed}: {summary.simulated_seconds:.0f} s walked, "
         f"{summary.steps} steps, {summary.falls} falls, {summary.stumbles} stumbles, "
         f"{summary.distance:.1f} m; {summary.simulated_seconds / wall:.0f}x real time -> {args.out}"
     )
@@ -253,9 +327,8 @@ def _steps(args: argparse.Namespace) -> int:
     import dataclasses
 
     import pandas as pd
-    from rich.console import Console
 
-    from stepcast.atomic import atomic_file
+    from stepcast.atomic import write_table
     from stepcast.mocap.steps import StepDetector, recording_steps
     from stepcast.robot.individuals import load_individual
     from stepcast.sim.session import session_steps
@@ -273,11 +346,22 @@ def _steps(args: argparse.Namespace) -> int:
         raise StepcastError(
             f"--out {str(args.out)!r}: the steps table is Parquet; name it *.parquet"
         )
+    seen: dict[Path, Path] = {}
+    for given in args.inputs:
+        resolved = given.resolve()
+        if resolved in seen:
+            raise StepcastError(
+                f"input {str(given)!r} is given twice (as {str(seen[resolved])!r}); its steps "
+                "would count twice"
+            )
+        seen[resolved] = given
     files = [p for p in args.inputs if p.suffix.lower() == ".c3d"]
     if files and (len(files) > 1 or len(args.inputs) > 1):
         raise StepcastError("give one C3D file, or any number of session directories")
     if not files and (args.groups or args.gait_log):
         raise StepcastError("--groups and --gait-log go with a C3D file, not session directories")
+    inputs = [*args.inputs, *(p for p in (args.groups, args.gait_log) if p is not None)]
+    _claim(args, "file", inputs)
     if files:
         gait = load_individual(args.robot).gait if args.robot else None
         steps = recording_steps(
@@ -285,9 +369,13 @@ def _steps(args: argparse.Namespace) -> int:
         )
     else:
         steps = pd.concat([session_steps(d, detector) for d in args.inputs], ignore_index=True)
-    with atomic_file(args.out) as tmp:
-        steps.to_parquet(tmp, index=False)
-    Console(stderr=True).print(f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}")
+    if not len(steps):
+        raise StepcastError(
+            f"no steps detected in {', '.join(str(p) for p in args.inputs)}: nothing to write "
+            "(are the detector settings sensible? see 'stepcast steps --help')"
+        )
+    write_table(steps, args.out)
+    print(f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}")
     return 0
 
 
@@ -297,6 +385,7 @@ def _fit(args: argparse.Namespace) -> int:
     from stepcast.predict.validation import usable_steps
     from stepcast.robot.individuals import load_individual
 
+    _claim(args, "file", [args.steps])
     steps = usable_steps(read_table(args.steps, "steps table"))
     robots = sorted(steps["robot"].astype(str).unique())
     if args.robot is None and len(robots) != 1:
@@ -305,6 +394,12 @@ def _fit(args: argparse.Namespace) -> int:
             "name the one whose configuration c the model is for with --robot"
         )
     individual = load_individual(args.robot or robots[0])
+    named = [r for r in robots if r]
+    if named and individual.name not in named and args.robot not in named:
+        raise StepcastError(
+            f"the steps table holds steps of {', '.join(named)}, none of {individual.name}: a "
+            f"model for {individual.name} needs its own steps; valid --robot: {', '.join(named)}"
+        )
     fitted = fit_predictor(steps, individual, source=str(args.steps))
     fitted.save(args.out)
     m = fitted.predictor.model
@@ -339,19 +434,23 @@ def _predict(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from rich.console import Console
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
     from stepcast.report.reproduce import ReproduceConfig, reproduce
 
     config = ReproduceConfig.quick(args.seed) if args.quick else ReproduceConfig(seed=args.seed)
     if args.minutes is not None:
         config = dataclasses.replace(config, minutes=args.minutes)
-    console = Console(stderr=True)
+    _claim(args, "directory")
     start = time.perf_counter()
-    with Progress(
-        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
-    ) as bar:
+    if sys.stderr.isatty():
+        from rich.console import Console
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        bar = Progress(
+            SpinnerColumn(),
+            TextColumn("{task.description}"),
+            TimeElapsedColumn(),
+            console=Console(stderr=True),
+        )
         tasks: dict[str, object] = {}
 
         def report(stage: str, state: str) -> None:
@@ -360,18 +459,23 @@ def _reproduce(args: argparse.Namespace) -> int:
             else:
                 bar.update(tasks[stage], completed=1, description=f"{stage} [green]done")
 
+        with bar:
+            results = reproduce(args.out, config, report)
+    else:
+
+        def report(stage: str, state: str) -> None:
+            _log(f"{time.perf_counter() - start:5.0f} s  {stage} {state}")
+
         results = reproduce(args.out, config, report)
     rows = [r for r in results.metrics["table"] if r["folds"] in ("random", "transfer")]
     for row in rows:
         k, lr = row["kinematic"]["position_mean_cm"], row["learned"]["position_mean_cm"]
-        console.print(f"{row['data']:<50} kinematic {k:5.2f} cm   learned {lr:5.2f} cm")
-    console.print(f"report: {args.out / 'report.html'} ({time.perf_counter() - start:.0f} s)")
+        print(f"{row['data']:<50} kinematic {k:5.2f} cm   learned {lr:5.2f} cm")
+    print(f"report: {args.out / 'report.html'} ({time.perf_counter() - start:.0f} s)")
     return 0
 
 
 def _plan(args: argparse.Namespace) -> int:
-    import math
-
     from stepcast.gait.cpg import LEGS
     from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW
     from stepcast.predict.kinematic import KinematicPredictor
@@ -385,6 +489,7 @@ def _plan(args: argparse.Namespace) -> int:
         if args.model
         else KinematicPredictor(individual.gait)
     )
+    _claim(args, "directory", [args.model] if args.model else [])
     leg = LEGS.index(args.foot)
     start = time.perf_counter()
     walk = plan_and_walk(individual, predictor, np.array(args.target), leg, args.seed)
@@ -403,24 +508,60 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+#: what ``render`` writes, by the suffix of --out
+PICTURE_SUFFIXES = (".png",)
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+
+
 def _render(args: argparse.Namespace) -> int:
     from stepcast.robot.individuals import load_individual
     from stepcast.sim.render import render_picture, render_session
 
+    suffix = args.out.suffix.lower()
     if args.session is not None:
-        out = render_session(args.session, args.out, seconds=args.seconds or 10.0)
+        if suffix not in ANIMATION_SUFFIXES:
+            raise StepcastError(
+                f"--out {str(args.out)!r}: a session is animated as GIF or MP4; name it *.gif or "
+                "*.mp4"
+            )
+        _claim(args, "file", [args.session])
+        with _Progress("rendering") as progress:
+            out = render_session(
+                args.session, args.out, seconds=args.seconds or 10.0, progress=progress.update
+            )
     else:
+        if suffix not in PICTURE_SUFFIXES:
+            raise StepcastError(
+                f"--out {str(args.out)!r}: a picture is PNG; name it *.png (or animate a session "
+                "with --session)"
+            )
+        individual = load_individual(args.robot)
+        _claim(args, "file")
         out = render_picture(
-            load_individual(args.robot), args.out, command=args.command, seconds=args.seconds or 3.0
+            individual, args.out, command=args.command, seconds=args.seconds or 3.0
         )
     print(f"wrote {out}")
     return 0
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (or SIGHUP), raised in the main thread so that every ``finally`` and atomic output
+    cleans up as for Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated(signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 success, 2 bad input, 1 other failure)."""
+    """Run the CLI; returns the exit code (0 success, 2 bad input, 1 other failure, 128 + N on
+    signal N)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_negative_values(sys.argv[1:] if argv is None else argv))
     if args.version:
         from stepcast import __version__
 
@@ -438,14 +579,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
     try:
         return handlers[args.subcommand](args)
     except StepcastError as exc:
         print(f"stepcast: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except _Terminated as exc:
+        print(f"stepcast: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("stepcast: interrupted", file=sys.stderr)
-        return 130
+        return 128 + signal.SIGINT
     except Exception as exc:  # a bug, not bad input: one line, unless the user asks for more
         if os.environ.get("STEPCAST_DEBUG"):
             raise
@@ -455,3 +600,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

@@ -53,3 +53,8 @@ class FellError(StepcastError, RuntimeError):
 
 class RenderError(StepcastError):
     """Offscreen rendering is not available or failed."""
+
+
+class OutputError(StepcastError, OSError):
+    """An output path stepcast must not or cannot write: it holds what stepcast did not write, or
+    it is not writable."""

@@ -142,11 +142,17 @@ class FootstepPlanner:
         target: ArrayLike,
         target_leg: int,
         check: bool = True,
+        must_arrive: bool = False,
     ) -> list[PlannedStep]:
         """Footsteps from the current feet (poses (2, 3), ``cpg.LEGS`` order) to the target.
 
         ``check`` refuses a target under the robot's own feet; re-plans while walking skip it, since
-        the other foot may pass near the target on the way.
+        the other foot may pass near the target on the way. ``must_arrive`` refuses a target the
+        plan does not reach within ``config.max_steps``.
+
+        Raises:
+            PlanningError: the target is not a pose, lies under the other foot, or (with
+                ``must_arrive``) is out of the model's reach in ``config.max_steps`` steps.
         """
         feet = np.array(feet, dtype=np.float64)
         target = (
@@ -154,6 +160,14 @@ class FootstepPlanner:
             if check
             else np.asarray(target, dtype=np.float64)
         )
+        start = midpose(feet[0], feet[1])
+        distance = math.hypot(target[0] - start[0], target[1] - start[1])
+        steps_cap = self.config.max_steps
+        if must_arrive and distance > steps_cap * self.model.reach:  # no plan can: do not try
+            raise PlanningError(
+                f"target {distance:.1f} m away is out of reach: {steps_cap} steps of at most "
+                f"{100 * self.model.reach:.0f} cm cannot get there; give a nearer target"
+            )
         partner = self.partner_goal(target, target_leg)
         g = np.array(g_now, dtype=np.float64)
         steps: list[PlannedStep] = []
@@ -165,6 +179,13 @@ class FootstepPlanner:
             steps.append(PlannedStep(leg, tuple(g.tolist()), tuple(pose.tolist()), final))
             if final:
                 return steps
+        if must_arrive:
+            end = midpose(feet[0], feet[1])
+            walked = math.hypot(end[0] - start[0], end[1] - start[1])
+            raise PlanningError(
+                f"target {distance:.2f} m away is out of reach: the model's plan does not arrive "
+                f"within {steps_cap} steps (it gets {walked:.2f} m on the way); give a nearer target"
+            )
         return steps
 
 

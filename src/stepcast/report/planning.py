@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +13,7 @@ from stepcast.gait.cpg import LEGS
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
+from stepcast.pool import worker_pool
 from stepcast.predict.base import Predictor
 from stepcast.robot.individuals import Individual, load_individual
 from stepcast.sim.walker import Walker
@@ -91,7 +91,7 @@ def evaluate_planning(
                 jobs.append(
                     (robot, method, predictor, targets[lo:hi], legs[lo:hi], seed, lo, config)
                 )
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with worker_pool(workers) as pool:
         results = list(pool.map(_walks, jobs))
     return [row for part in results for row in part]
 
@@ -143,10 +143,14 @@ def plan_and_walk(
     seed: int,
 ) -> Walk:
     """Walk ``individual`` in the simulator to put ``target_leg`` on ``target`` with a planner on
-    ``predictor``; the target is checked (finite, not under the other foot) before any walking."""
+    ``predictor``; the target is checked (finite, not under the other foot, reachable by the
+    model's plan within the step cap) before any walking."""
     walker = Walker(individual, rng=np.random.default_rng(seed))
     check_target(target, walker.feet(), target_leg)
     planner = FootstepPlanner(FootstepModel(predictor, individual.gait))
+    planner.plan(
+        walker.feet(), 1 - walker.swing_leg, walker.g, target, target_leg, must_arrive=True
+    )
     return walk_to(walker, planner, target, target_leg)
 
 

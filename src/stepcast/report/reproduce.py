@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,9 +18,10 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from stepcast.atomic import atomic_directory, write_json
+from stepcast.atomic import atomic_directory, write_json, write_table
 from stepcast.errors import InvalidConfigError
 from stepcast.gait.control import GaitConfig
+from stepcast.pool import worker_pool
 from stepcast.predict.base import Predictor
 from stepcast.predict.fit import FittedModel, fit_predictor
 from stepcast.predict.kinematic import KinematicPredictor
@@ -136,7 +136,7 @@ def _simulate_one(robot: str, minutes: float, seed: int, out: str) -> str:
 def simulate_sessions(config: ReproduceConfig, folder: Path) -> list[Path]:
     """One session per robot, in parallel processes."""
     names = [f"{robot}-{config.seed}" for robot in config.robots]
-    with ProcessPoolExecutor(max_workers=max(1, min(config.workers, len(names)))) as pool:
+    with worker_pool(min(config.workers, len(names))) as pool:
         futures = [
             pool.submit(_simulate_one, robot, config.minutes, config.seed, str(folder / name))
             for robot, name in zip(config.robots, names, strict=True)
@@ -226,7 +226,7 @@ def reproduce(
         (tmp / "sessions").mkdir()
         directories = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
         all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
-        all_steps.to_parquet(tmp / "steps.parquet", index=False)
+        write_table(all_steps, tmp / "steps.parquet")
         steps = usable_steps(all_steps)
         rng = np.random.default_rng(config.seed)
 
@@ -240,7 +240,7 @@ def reproduce(
         models = stages.run("fit", fit)
         experiments = stages.run("experiments", lambda: run_experiments(steps, gaits, config, rng))
         planning = stages.run("planning", lambda: run_planning(models, gaits, config))
-        pd.DataFrame(planning.rows).to_parquet(tmp / "planning.parquet", index=False)
+        write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
         counts = {robot: int((steps["robot"] == robot).sum()) for robot in config.robots}
         metrics = _jsonable(
             {

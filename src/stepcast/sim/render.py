@@ -8,15 +8,17 @@ machine and build).
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from stepcast.atomic import atomic_file
+from stepcast.atomic import SIGNATURE, atomic_file
 from stepcast.errors import RenderError
 from stepcast.robot.individuals import Individual
+from stepcast.sim.animation import GifStream, Mp4Stream
 from stepcast.sim.commands import CommandSchedule, random_commands
 from stepcast.sim.session import METADATA
 from stepcast.sim.simulator import SimulationConfig, simulate_session
@@ -28,10 +30,12 @@ def _frames(
     sim: SimulationConfig,
     every: int,
     size: tuple[int, int],
-) -> list[NDArray[np.uint8]]:
-    """Simulate ``commands`` and render every ``every``-th gait tick from the tracking camera."""
+    sink: Callable[[NDArray[np.uint8]], None],
+    progress: Callable[[int, int], None] | None = None,
+) -> None:
+    """Simulate ``commands`` and hand every ``every``-th gait tick, rendered from the tracking
+    camera, to ``sink`` as it is rendered (nothing accumulates)."""
     width, height = size
-    frames: list[NDArray[np.uint8]] = []
     renderers: list[mujoco.Renderer] = []
 
     def grab(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -44,14 +48,15 @@ def _frames(
                     "MUJOCO_GL=osmesa"
                 ) from None
         renderers[0].update_scene(data, camera="track")
-        frames.append(renderers[0].render().copy())
+        sink(renderers[0].render())
 
     try:
-        simulate_session(individual, commands, sim, on_frame=grab, frame_every=every)
+        simulate_session(
+            individual, commands, sim, progress=progress, on_frame=grab, frame_every=every
+        )
     finally:
         for renderer in renderers:
             renderer.close()
-    return frames
 
 
 def render_picture(
@@ -64,56 +69,67 @@ def render_picture(
     """Write a PNG of ``individual`` after walking ``seconds`` [s] with ``command``."""
     sim = SimulationConfig()
     n = max(1, round(seconds / sim.gait_dt))
-    frames = _frames(individual, np.tile(np.asarray(command, float), (n, 1)), sim, n - 1, size)
-    return _write_png(frames[-1], out)
+    last: list[NDArray[np.uint8]] = []
+    _frames(
+        individual,
+        np.tile(np.asarray(command, float), (n, 1)),
+        sim,
+        n - 1,
+        size,
+        lambda frame: last.__setitem__(slice(None), [frame.copy()]),
+    )
+    return _write_png(last[-1], out)
 
 
 def render_session(
     session: Path,
     out: Path,
     seconds: float = 10.0,
-    fps: int = 25,
+    fps: float = 12.5,
     size: tuple[int, int] = (480, 360),
+    progress: Callable[[int, int], None] | None = None,
 ) -> Path:
-    """Write an animated GIF of the first ``seconds`` [s] of a recorded session."""
+    """Animate the first ``seconds`` [s] of a recorded session: a GIF, or an MP4 (H.264, with
+    ffmpeg on the PATH) when ``out`` ends in ``.mp4``. Frames are encoded as they are rendered,
+    so memory does not grow with ``seconds``."""
     meta_path = Path(session) / METADATA
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise RenderError(
-            f"{str(meta_path)!r} is not a readable session metadata file: {exc}"
-        ) from None
-    individual = Individual.from_dict(meta["robot"])
-    sim = SimulationConfig(**meta["simulation"])
-    commands, _ = random_commands(
-        meta["minutes"] * 60.0,
-        sim.gait_dt,
-        np.random.default_rng(meta["seed"]),
-        CommandSchedule(
+        individual = Individual.from_dict(meta["robot"])
+        sim = SimulationConfig(**meta["simulation"])
+        schedule = CommandSchedule(
             **{k: tuple(v) if isinstance(v, list) else v for k, v in meta["schedule"].items()}
-        ),
+        )
+        minutes, seed = float(meta["minutes"]), int(meta["seed"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise RenderError(
+            f"{str(meta_path)!r} is not a readable stepcast session metadata file ({exc})"
+        ) from None
+    commands, _ = random_commands(
+        min(minutes * 60.0, seconds + sim.gait_dt),
+        sim.gait_dt,
+        np.random.default_rng(seed),
+        schedule,
     )
     n = min(len(commands), round(seconds / sim.gait_dt))
     every = max(1, round(1.0 / (fps * sim.gait_dt)))
-    frames = _frames(individual, commands[:n], sim, every, size)
-    from PIL import Image  # Pillow comes with matplotlib
-
-    images = [Image.fromarray(f) for f in frames]
+    delay = every * sim.gait_dt  # [s] per frame
     with atomic_file(Path(out)) as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=round(1000 * every * sim.gait_dt),
-            loop=0,
-        )
+        if Path(out).suffix.lower() == ".mp4":
+            with Mp4Stream(tmp, size, 1.0 / delay) as stream:
+                _frames(individual, commands[:n], sim, every, size, stream.add, progress)
+        else:
+            with tmp.open("wb") as f, GifStream(f, size, delay) as stream:
+                _frames(individual, commands[:n], sim, every, size, stream.add, progress)
     return Path(out)
 
 
 def _write_png(frame: NDArray[np.uint8], out: Path) -> Path:
     from PIL import Image  # Pillow comes with matplotlib
+    from PIL.PngImagePlugin import PngInfo
 
+    info = PngInfo()
+    info.add_text("Software", SIGNATURE)
     with atomic_file(Path(out)) as tmp:
-        Image.fromarray(frame).save(tmp, format="PNG")
+        Image.fromarray(frame).save(tmp, format="PNG", pnginfo=info)
     return Path(out)
