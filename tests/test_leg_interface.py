@@ -30,12 +30,17 @@ def test_inverse_then_forward_is_identity_on_joints(rng):
     np.testing.assert_allclose(leg_to_joints(joints_to_leg(joints)), joints, atol=1e-12)
 
 
+def _ankle_point(joints, dims):
+    """The left ankle point: the sole pose moved back by the sole's offset in the foot frame."""
+    sole, rotation = leg_forward_kinematics(joints, leg=0, dims=dims)
+    return sole - rotation @ np.array([dims.foot_forward, 0.0, -dims.ankle_height])
+
+
 def test_hip_to_ankle_distance_is_2L_times_one_minus_eta(rng):
     pose = random_leg_poses(rng, 500)
     joints = leg_to_joints(pose)
-    # Ankle point: put the sole onto the ankle by zero foot length and ankle height.
-    dims = NOMINAL.__class__(ankle_height=1e-300, foot_forward=1e-300)
-    ankle, _ = leg_forward_kinematics(joints, leg=0, dims=dims)
+    dims = NOMINAL
+    ankle = _ankle_point(joints, dims)
     hip = np.array([0.0, dims.hip_offset_y, -dims.hip_drop])
     distance = np.linalg.norm(ankle - hip, axis=-1)
     np.testing.assert_allclose(
@@ -47,8 +52,8 @@ def test_leg_angle_is_the_direction_of_the_hip_to_ankle_axis(rng):
     pose = random_leg_poses(rng, 300)
     pose[:, 0] = 0.0  # pure pitch: the axis must point (-sin pitch, 0, -cos pitch) after yaw
     pose[:, 2] = 0.0
-    dims = NOMINAL.__class__(ankle_height=1e-300, foot_forward=1e-300)
-    ankle, _ = leg_forward_kinematics(leg_to_joints(pose), leg=0, dims=dims)
+    dims = NOMINAL
+    ankle = _ankle_point(leg_to_joints(pose), dims)
     hip = np.array([0.0, dims.hip_offset_y, -dims.hip_drop])
     axis = (ankle - hip) / np.linalg.norm(ankle - hip, axis=-1, keepdims=True)
     expected = np.stack([-np.sin(pose[:, 1]), np.zeros(300), -np.cos(pose[:, 1])], axis=-1)

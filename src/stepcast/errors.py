@@ -51,6 +51,10 @@ class FellError(StepcastError, RuntimeError):
     """The robot fell (or stopped stepping) while walking a plan."""
 
 
+class PhysicsError(StepcastError, RuntimeError):
+    """MuJoCo found the simulation unstable (NaN, infinite or huge accelerations or velocities)."""
+
+
 class RenderError(StepcastError):
     """Offscreen rendering is not available or failed."""
 

@@ -85,7 +85,10 @@ class GaitConfig:
         for name, (low, high) in limits.items():
             value = getattr(self, name)
             if not (
-                isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and low <= value <= high
             ):
                 raise InvalidConfigError(
                     f"gait config {name}={value!r} is out of range; valid: {low} to {high}"

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import struct
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -332,6 +334,144 @@ def read_c3d(path: Path | str) -> Recording:
     )
 
 
+def parameter_offsets(section: bytes, endian: str = "<") -> dict[tuple[str, str], tuple[int, int]]:
+    """Where each parameter's data lies in a parameter section: ``{(GROUP, NAME): (type, byte
+    offset)}``; type as in the C3D spec (-1 char, 1 byte, 2 int16, 4 float)."""
+    groups: dict[int, str] = {}
+    found: dict[tuple[int, str], tuple[int, int]] = {}
+    at = 4
+    while at + 2 <= len(section):
+        n_chars = abs(struct.unpack_from("b", section, at)[0])
+        if n_chars == 0:
+            break
+        entry_id = struct.unpack_from("b", section, at + 1)[0]
+        name = section[at + 2 : at + 2 + n_chars].decode("ascii").upper()
+        offset_at = at + 2 + n_chars
+        (offset,) = struct.unpack_from(endian + "h", section, offset_at)
+        if entry_id < 0:
+            groups[-entry_id] = name
+        else:
+            kind, n_dims = struct.unpack_from("bB", section, offset_at + 2)
+            found[(entry_id, name)] = (kind, offset_at + 4 + n_dims)
+        if offset == 0:
+            break
+        at = offset_at + offset
+    return {(groups.get(g, ""), name): where for (g, name), where in found.items()}
+
+
+class C3dStream:
+    """A C3D file of marker trajectories written frame by frame (units mm, float data).
+
+    The header and parameter section are ezc3d's for the same labels and rate, with the fields
+    that count frames set for ``n_frames`` (header, POINT:FRAMES, TRIAL:ACTUAL_END_FIELD, ezc3d's
+    ROTATION:DATA_START); the frames follow as they arrive. The bytes equal those ezc3d writes
+    for the whole array at once (a test pins this), without ever holding the whole array.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        n_frames: int,
+        rate: float,
+        labels: list[str] | None = None,
+        descriptions: list[str] | None = None,
+        first_frame: int = FIRST_FRAME,
+    ) -> None:
+        labels = labels if labels is not None else marker_labels()
+        if descriptions is None:
+            descriptions = [group for group, (_, _, pos) in MARKER_GROUPS.items() for _ in pos]
+        if len(labels) != len(descriptions):
+            raise InvalidConfigError(f"{len(labels)} labels need as many descriptions")
+        if n_frames < 1:
+            raise InvalidConfigError(f"a C3D file needs at least one frame; got {n_frames}")
+        self.path = Path(path)
+        self.n_frames, self.n_markers = n_frames, len(labels)
+        self.written = 0
+        header = self._header(labels, descriptions, rate, first_frame)
+        self.f = self.path.open("wb")
+        self.f.write(header)
+
+    def _header(
+        self, labels: list[str], descriptions: list[str], rate: float, first_frame: int
+    ) -> bytes:
+        import ezc3d
+
+        c3d = ezc3d.c3d()
+        c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
+        c3d["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
+        c3d["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = list(descriptions)
+        c3d.add_parameter("POINT", "UNITS", ["mm"])
+        c3d["data"]["points"] = np.ones((4, self.n_markers, 1))
+        c3d["header"]["points"]["first_frame"] = first_frame - 1  # ezc3d's header counts from 0
+        # The header counts frames in 16 bits; like Vicon, say the true span in TRIAL (low and
+        # high 16-bit words), which readers need past frame 65535.
+        last_frame = first_frame + self.n_frames - 1
+        c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
+        c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
+        fd, name = tempfile.mkstemp(prefix=".c3d-header.", suffix=".tmp.c3d", dir=self.path.parent)
+        os.close(fd)
+        try:
+            c3d.write(name)
+            template = bytearray(Path(name).read_bytes())
+        finally:
+            os.unlink(name)
+        data_start = struct.unpack_from("<H", template, 16)[0]
+        header = template[: (data_start - 1) * 512]
+        struct.pack_into("<H", header, 8, min(last_frame, 65535))
+        section = bytes(header[512:])
+        where = parameter_offsets(section)
+        frame_bytes = 16 * self.n_markers
+        patches = {
+            ("POINT", "FRAMES"): [min(self.n_frames, 65535)],
+            ("TRIAL", "ACTUAL_END_FIELD"): [last_frame & 0xFFFF, last_frame >> 16],
+            ("ROTATION", "DATA_START"): [
+                min(data_start + -(-self.n_frames * frame_bytes // 512), 32767)
+            ],
+        }
+        for key, values in patches.items():
+            if key not in where:
+                continue
+            kind, at = where[key]
+            code = {2: "<H", 4: "<f"}[kind]
+            for i, value in enumerate(values):
+                struct.pack_into(code, header, 512 + at + i * struct.calcsize(code), value)
+        return bytes(header)
+
+    def add(self, markers: NDArray[np.float64]) -> None:
+        """Append frames: shape (n, n_markers, 3) in [m]; NaN marks a missing sample."""
+        n = len(markers)
+        if markers.shape[1:] != (self.n_markers, 3) or self.written + n > self.n_frames:
+            raise InvalidConfigError(
+                f"frames of shape {markers.shape} after {self.written} of {self.n_frames} frames "
+                f"of {self.n_markers} markers"
+            )
+        block = np.zeros((n, self.n_markers, 4), dtype="<f4")
+        block[..., :3] = markers * 1000.0
+        self.f.write(block.tobytes())
+        self.written += n
+
+    def close(self) -> None:
+        """Pad the data to whole 512-byte blocks, as ezc3d does, and close the file."""
+        try:
+            if self.written != self.n_frames:
+                raise InvalidConfigError(
+                    f"C3D file announced {self.n_frames} frames but got {self.written}"
+                )
+            size = self.f.tell()
+            self.f.write(b"\0" * (-size % 512))
+        finally:
+            self.f.close()
+
+    def __enter__(self) -> C3dStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if exc[0] is None:
+            self.close()
+        else:
+            self.f.close()
+
+
 def write_c3d(
     path: Path,
     markers: NDArray[np.float64],
@@ -350,28 +490,14 @@ def write_c3d(
         descriptions: one per marker (the body part); stepcast's groups by default.
         first_frame: 1-based number of the first frame.
     """
-    import ezc3d
-
-    labels = labels if labels is not None else marker_labels()
-    if descriptions is None:
-        descriptions = [group for group, (_, _, pos) in MARKER_GROUPS.items() for _ in pos]
     n_frames, n_markers, _ = markers.shape
-    if len(labels) != n_markers or len(descriptions) != n_markers:
+    if labels is not None and len(labels) != n_markers:
         raise InvalidConfigError(f"{n_markers} markers need as many labels and descriptions")
-    c3d = ezc3d.c3d()
-    c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
-    c3d["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = list(descriptions)
-    c3d.add_parameter("POINT", "UNITS", ["mm"])
-    points = np.ones((4, n_markers, n_frames))
-    points[:3] = np.transpose(markers, (2, 1, 0)) * 1000.0
-    c3d["data"]["points"] = points
-    c3d["header"]["points"]["first_frame"] = first_frame - 1  # ezc3d's header counts from 0
-    # The header counts frames in 16 bits; like Vicon, say the true span in TRIAL (low and high
-    # 16-bit words), which readers need past frame 65535.
-    last_frame = first_frame + n_frames - 1
-    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
-    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [last_frame & 0xFFFF, last_frame >> 16])
     with atomic_file(Path(path)) as tmp:
-        c3d.write(str(tmp))
+        with C3dStream(tmp, n_frames, rate, labels, descriptions, first_frame) as stream:
+            if stream.n_markers != n_markers:
+                raise InvalidConfigError(
+                    f"{n_markers} markers need as many labels and descriptions"
+                )
+            stream.add(markers)
     return Path(path)

@@ -55,12 +55,28 @@ class RobotDimensions:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            values = value if isinstance(value, tuple) else (value,)
+            low, high = RANGES[f.name]
+            n = 3 if f.name == "trunk_size" else 1
+            values = value if isinstance(value, tuple | list) else (value,)
+            if n == 3 and (not isinstance(value, tuple | list) or len(value) != 3):
+                raise InvalidConfigError(
+                    f"robot dimension {f.name}={value!r}: need a list of 3 numbers (depth, "
+                    f"width, height) from {low:g} to {high:g} {UNITS[f.name]}"
+                )
             for v in values:
-                if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                if not (
+                    isinstance(v, int | float)
+                    and not isinstance(v, bool)
+                    and math.isfinite(v)
+                    and low <= v <= high
+                ):
                     raise InvalidConfigError(
-                        f"robot dimension {f.name}={value!r} must be a positive finite number"
+                        f"robot dimension {f.name}={value!r} is out of range; valid: "
+                        f"{'numbers' if n > 1 else 'a number'} from {low:g} to {high:g} "
+                        f"{UNITS[f.name]}"
                     )
+            if n == 3:
+                object.__setattr__(self, f.name, tuple(float(v) for v in values))
         if not 0.5 <= self.thigh_length / self.shank_length <= 2.0:
             raise InvalidConfigError(
                 f"thigh_length/shank_length = {self.thigh_length / self.shank_length:.2f} is "
@@ -87,5 +103,48 @@ class RobotDimensions:
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
+
+#: Valid range of each field: from a small KidSize robot to a small adult-size one; servo
+#: properties cover hobby servos to industrial drives. Beyond them MuJoCo may go unstable.
+RANGES: dict[str, tuple[float, float]] = {
+    "thigh_length": (0.03, 0.6),
+    "shank_length": (0.03, 0.6),
+    "hip_offset_y": (0.01, 0.3),
+    "hip_drop": (0.001, 0.2),
+    "ankle_height": (0.005, 0.2),
+    "foot_length": (0.03, 0.4),
+    "foot_width": (0.02, 0.3),
+    "foot_thickness": (0.002, 0.05),
+    "foot_forward": (0.0001, 0.1),
+    "trunk_size": (0.02, 1.0),
+    "head_radius": (0.01, 0.3),
+    "neck_length": (0.001, 0.2),
+    "arm_length": (0.02, 1.0),
+    "trunk_mass": (0.05, 50.0),
+    "head_mass": (0.005, 10.0),
+    "arm_mass": (0.005, 10.0),
+    "hip_yaw_mass": (0.005, 10.0),
+    "hip_roll_mass": (0.005, 10.0),
+    "thigh_mass": (0.005, 10.0),
+    "shank_mass": (0.005, 10.0),
+    "ankle_mass": (0.005, 10.0),
+    "foot_mass": (0.005, 10.0),
+    "servo_gain": (1.0, 2000.0),
+    "servo_torque": (0.1, 500.0),
+    "servo_speed": (0.5, 50.0),
+    "rotor_inertia": (1e-5, 1.0),
+    "joint_damping": (0.001, 50.0),
+    "foot_friction": (0.1, 3.0),
+}
+_UNIT_OF = {
+    "mass": "kg",
+    "gain": "N m/rad",
+    "torque": "N m",
+    "speed": "rad/s",
+    "inertia": "kg m^2",
+    "damping": "N m s/rad",
+    "friction": "",
+}
+UNITS = {name: _UNIT_OF.get(name.rsplit("_", 1)[-1], "m") for name in RANGES}
 
 NOMINAL = RobotDimensions()

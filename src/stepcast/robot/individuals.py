@@ -23,11 +23,25 @@ from stepcast.robot.dimensions import NOMINAL, RobotDimensions
 N_JOINTS = 12  # both legs, cpg.LEGS order, leg_interface.JOINT_NAMES order within a leg
 
 
+_SHAPES = {
+    N_JOINTS: "12 numbers (left leg, then right leg; hip yaw to ankle roll)",
+    2: "2 numbers (left, right)",
+    3: "3 numbers (x, y, z)",
+}
+
+
 def _vector(value: object, name: str, n: int = N_JOINTS) -> tuple[float, ...]:
-    arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))
-    if not np.all(np.isfinite(arr)):
-        raise InvalidConfigError(f"imperfection {name} has non-finite values: {value!r}")
-    return tuple(float(v) for v in arr)
+    """One number for all entries, or a list of exactly ``n`` numbers; NaN is refused."""
+    values = list(value) if isinstance(value, list | tuple) else [value]
+    wrong_length = isinstance(value, list | tuple) and len(values) != n
+    if wrong_length or any(
+        isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v) for v in values
+    ):
+        got = f"a list of {len(values)}" if wrong_length else f"{value!r}"
+        raise InvalidConfigError(
+            f"imperfection {name}: need one number or a list of {_SHAPES[n]}; got {got}"
+        )
+    return tuple(float(v) for v in (values if len(values) == n else values * n))
 
 
 @dataclass(frozen=True)
@@ -52,11 +66,7 @@ class Imperfections:
 
     def __post_init__(self) -> None:
         for name in ("joint_offset", "backlash", "elasticity", "servo_gain_scale"):
-            value = getattr(self, name)
-            arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (N_JOINTS,))
-            if np.isnan(arr).any():
-                raise InvalidConfigError(f"imperfection {name} contains NaN")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            object.__setattr__(self, name, _vector(getattr(self, name), name))
         checks = {
             "joint_offset": (-0.2, 0.2),
             "backlash": (0.0, 0.1),
@@ -80,11 +90,16 @@ class Imperfections:
         object.__setattr__(self, "trunk_com_offset", com)
         for name in ("mass_scale", "trunk_mass_scale"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and 0.5 <= v <= 2.0):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.5 <= v <= 2.0:
                 raise InvalidConfigError(
                     f"imperfection {name}={v!r} is out of range; valid: 0.5 to 2"
                 )
-        if self.foot_friction is not None and not 0.1 <= self.foot_friction <= 3.0:
+        friction = self.foot_friction
+        if friction is not None and (
+            isinstance(friction, bool)
+            or not isinstance(friction, int | float)
+            or not 0.1 <= friction <= 3.0
+        ):
             raise InvalidConfigError(
                 f"imperfection foot_friction={self.foot_friction!r} is out of range; valid: 0.1 to 3"
             )
@@ -132,15 +147,20 @@ class Individual:
     @classmethod
     def from_dict(cls, data: dict) -> Individual:
         """The individual that ``to_dict`` wrote (a session's metadata holds one)."""
-        dimensions = {
-            k: tuple(v) if isinstance(v, list) else v for k, v in data["dimensions"].items()
-        }
-        return cls(
-            name=data["name"],
-            dimensions=RobotDimensions(**dimensions),
-            imperfections=Imperfections(**data["imperfections"]),
-            gait=GaitConfig.from_dict(data["gait"]),
-        )
+        try:
+            dimensions = {
+                k: tuple(v) if isinstance(v, list) else v for k, v in data["dimensions"].items()
+            }
+            return cls(
+                name=str(data["name"]),
+                dimensions=RobotDimensions(**dimensions),
+                imperfections=Imperfections(**data["imperfections"]),
+                gait=GaitConfig.from_dict(data["gait"]),
+            )
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise InvalidConfigError(
+                f"not a robot description ({type(exc).__name__}: {exc})"
+            ) from None
 
 
 def _individual_from_seed(name: str, seed: int, severity: float, **overrides: object) -> Individual:

@@ -8,6 +8,7 @@ t = (f - 1) / rate, the convention of Vicon files; the first frame number is 2.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -15,6 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepcast.errors import InvalidConfigError
+
+#: Noise values skipped per draw when a stream skips ahead (bounds its memory).
+SKIP_VALUES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,71 @@ class CaptureConfig:
                 raise InvalidConfigError(f"capture needs 0 < {low} <= {high}")
 
 
+class CaptureStream:
+    """The virtual capture of a session that arrives in pieces of consecutive frames.
+
+    The draws are those of ``capture_markers`` on the whole array, in the same order (all the
+    noise, then the occlusions): the occlusions are drawn up front from ``rng`` after skipping the
+    noise's draws, and a copy of ``rng`` draws the noise as the frames arrive. Drawing normals in
+    pieces gives the same numbers as one draw (numpy fills arrays from one stream in order).
+    """
+
+    def __init__(
+        self,
+        n_frames: int,
+        n_markers: int,
+        rate: float,
+        rng: np.random.Generator,
+        config: CaptureConfig,
+    ) -> None:
+        self.config = config
+        self.n_frames, self.n_markers = n_frames, n_markers
+        self.noise_rng = copy.deepcopy(rng)
+        self.frame = 0
+        if config.noise > 0:  # skip the noise's draws, in bounded pieces
+            step = max(1, SKIP_VALUES // (3 * n_markers))
+            for lo in range(0, n_frames, step):
+                rng.normal(0.0, config.noise, (min(step, n_frames - lo), n_markers, 3))
+        starts, ends, which = [], [], []
+        duration = n_frames / rate
+        for rate_per_s, low, high in (
+            (config.occlusion_rate, config.occlusion_min, config.occlusion_max),
+            (config.long_gap_rate, config.long_gap_min, config.long_gap_max),
+        ):
+            counts = rng.poisson(rate_per_s * duration, n_markers)
+            for marker, count in enumerate(counts):
+                first = rng.integers(0, n_frames, count)
+                lengths = np.maximum(1, np.round(rng.uniform(low, high, count) * rate)).astype(int)
+                starts.append(first)
+                ends.append(first + lengths)
+                which.append(np.full(count, marker))
+        # in the order capture_markers applies them (later ones may overlap earlier ones: all NaN)
+        self.starts = np.concatenate(starts) if starts else np.zeros(0, int)
+        self.ends = np.concatenate(ends) if ends else np.zeros(0, int)
+        self.markers = np.concatenate(which) if which else np.zeros(0, int)
+
+    def capture(self, markers: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The captured copy of the next frames: shape (n, n_markers, 3) [m], NaN when occluded."""
+        n = len(markers)
+        lo, hi = self.frame, self.frame + n
+        if markers.shape[1:] != (self.n_markers, 3) or hi > self.n_frames:
+            raise InvalidConfigError(
+                f"frames of shape {markers.shape} after {lo} of {self.n_frames} frames"
+            )
+        out = (
+            markers + self.noise_rng.normal(0.0, self.config.noise, markers.shape)
+            if self.config.noise > 0
+            else markers.copy()
+        )
+        hits = np.flatnonzero((self.starts < hi) & (self.ends > lo))
+        for start, end, marker in zip(
+            self.starts[hits], self.ends[hits], self.markers[hits], strict=True
+        ):
+            out[max(start, lo) - lo : min(end, hi) - lo, marker] = np.nan
+        self.frame = hi
+        return out
+
+
 def capture_markers(
     markers: NDArray[np.float64], rate: float, rng: np.random.Generator, config: CaptureConfig
 ) -> NDArray[np.float64]:
@@ -58,20 +127,4 @@ def capture_markers(
         Shape (n_frames, n_markers, 3) in [m]; occluded samples are NaN.
     """
     n_frames, n_markers, _ = markers.shape
-    out = (
-        markers + rng.normal(0.0, config.noise, markers.shape)
-        if config.noise > 0
-        else markers.copy()
-    )
-    duration = n_frames / rate
-    for rate_per_s, low, high in (
-        (config.occlusion_rate, config.occlusion_min, config.occlusion_max),
-        (config.long_gap_rate, config.long_gap_min, config.long_gap_max),
-    ):
-        counts = rng.poisson(rate_per_s * duration, n_markers)
-        for marker, count in enumerate(counts):
-            starts = rng.integers(0, n_frames, count)
-            lengths = np.maximum(1, np.round(rng.uniform(low, high, count) * rate)).astype(int)
-            for start, length in zip(starts, lengths, strict=True):
-                out[start : start + length, marker] = np.nan
-    return out
+    return CaptureStream(n_frames, n_markers, rate, rng, config).capture(markers)

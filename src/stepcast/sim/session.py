@@ -22,20 +22,23 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
-from stepcast.atomic import atomic_directory, write_json
+from stepcast.atomic import SIGNATURE, atomic_directory, write_json, write_table
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
 from stepcast.gait.cpg import LEGS
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.geometry import quat_yaw, wrap_angle
-from stepcast.mocap.c3d import read_c3d, write_c3d
+from stepcast.mocap.c3d import C3dStream, read_c3d
 from stepcast.mocap.groups import GroupMap
 from stepcast.mocap.steps import StepDetector, extract_steps, trajectories
 from stepcast.robot.individuals import Individual
-from stepcast.sim.capture import CaptureConfig, capture_markers
+from stepcast.robot.markers import marker_labels
+from stepcast.sim.capture import CaptureConfig, CaptureStream
 from stepcast.sim.commands import CommandSchedule, random_commands
-from stepcast.sim.simulator import SessionRecord, SimulationConfig, simulate_session
+from stepcast.sim.simulator import SessionRecord, SimulationConfig, session_chunks
 from stepcast.sim.truth import match_steps, touchdowns, true_footsteps
 
 GAIT_LOG = "session.gait.parquet"
@@ -132,6 +135,27 @@ def _record_metadata(rec: SessionRecord, summary: SessionSummary) -> dict[str, o
     }
 
 
+class _TableStream:
+    """A Parquet file written one row group per piece, signed as stepcast's (``atomic``)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.writer: pq.ParquetWriter | None = None
+
+    def add(self, frame: pd.DataFrame) -> None:
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        if self.writer is None:
+            table = table.replace_schema_metadata(
+                {**(table.schema.metadata or {}), b"stepcast": SIGNATURE.encode()}
+            )
+            self.writer = pq.ParquetWriter(self.path, table.schema)
+        self.writer.write_table(table.cast(self.writer.schema))
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
 def walk_session(
     individual: Individual,
     minutes: float,
@@ -144,8 +168,9 @@ def walk_session(
 ) -> SessionSummary:
     """Simulate a session of random commands and write it to the directory ``out``, atomically.
 
-    The seed's generator draws the commands first, then the capture's noise and occlusions.
-    ``capture=None`` writes no C3D file.
+    The files are written as the session is simulated (``simulator.session_chunks``), so memory
+    stays flat in its length. The seed's generator draws the commands first, then the capture's
+    noise and occlusions. ``capture=None`` writes no C3D file.
     """
     if not (
         isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES
@@ -158,39 +183,81 @@ def walk_session(
     sim = sim or SimulationConfig()
     rng = np.random.default_rng(seed)
     commands, segments = random_commands(minutes * 60.0, sim.gait_dt, rng, schedule)
-    rec = simulate_session(individual, commands, sim, progress=progress)
-    truth = truth_table(rec, sim)
-    step = np.linalg.norm(np.diff(rec.trunk_position[:, :2], axis=0), axis=1)
-    distance = float(step[rec.valid[1:] & rec.valid[:-1]].sum())
-    summary = SessionSummary(
-        robot=individual.name,
-        seed=seed,
-        simulated_seconds=float(rec.time[-1]),
-        steps=len(truth),
-        falls=len(rec.falls),
-        stumbles=len(rec.stumbles),
-        distance=distance,
-    )
-    metadata = {
-        "format": "stepcast-session/1",
-        "robot": individual.to_dict(),
-        "seed": seed,
-        "minutes": minutes,
-        "simulation": dataclasses.asdict(sim),
-        "capture": dataclasses.asdict(capture) if capture is not None else None,
-        "schedule": dataclasses.asdict(schedule or CommandSchedule()),
-        "segments": [{"time": t, "kind": kind} for t, kind in segments],
-        **_record_metadata(rec, summary),
-    }
+    chunks, ticks_per_frame = sim.capture_schedule
+    n_frames = len(commands) * chunks // ticks_per_frame
+    n_markers = len(marker_labels())
+    stream = CaptureStream(n_frames, n_markers, sim.capture_rate, rng, capture) if capture else None
+    threshold = None
+    last_contact = [-1, -1]
+    truth_parts = []
+    distance = 0.0
+    last_trunk: tuple[np.ndarray, bool] | None = None
     with atomic_directory(out) as tmp:
-        gait_log_table(rec).to_parquet(tmp / GAIT_LOG, index=False)
-        truth.to_parquet(tmp / TRUTH, index=False)
-        trunk_table(rec).to_parquet(tmp / TRUNK, index=False)
+        gait_log, trunk = _TableStream(tmp / GAIT_LOG), _TableStream(tmp / TRUNK)
+        c3d = C3dStream(tmp / C3D, n_frames, sim.capture_rate) if stream is not None else None
+        try:
+            for piece in session_chunks(individual, commands, sim, progress=progress):
+                start = round(piece.time[0] / sim.gait_dt) - 1
+                threshold = sim.contact_threshold * piece.body_weight
+                gait_log.add(gait_log_table(piece))
+                trunk.add(trunk_table(piece))
+                truth_parts.append(_truth_piece(piece, threshold, start, last_contact))
+                xy, valid = piece.trunk_position[:, :2], piece.valid
+                if last_trunk is not None:  # the pair across the pieces' boundary
+                    xy = np.concatenate([last_trunk[0][None], xy])
+                    valid = np.concatenate([[last_trunk[1]], valid])
+                step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+                distance += float(step[valid[1:] & valid[:-1]].sum())
+                last_trunk = (piece.trunk_position[-1, :2].copy(), bool(piece.valid[-1]))
+                if c3d is not None and stream is not None:
+                    c3d.add(stream.capture(piece.markers))
+                record = piece
+        finally:
+            gait_log.close()
+            trunk.close()
+        if c3d is not None:
+            c3d.close()
+        truth = pd.concat(truth_parts, ignore_index=True)
+        write_table(truth, tmp / TRUTH)
+        summary = SessionSummary(
+            robot=individual.name,
+            seed=seed,
+            simulated_seconds=float(record.time[-1]),
+            steps=len(truth),
+            falls=len(record.falls),
+            stumbles=len(record.stumbles),
+            distance=distance,
+        )
+        metadata = {
+            "format": "stepcast-session/1",
+            "robot": individual.to_dict(),
+            "seed": seed,
+            "minutes": minutes,
+            "simulation": dataclasses.asdict(sim),
+            "capture": dataclasses.asdict(capture) if capture is not None else None,
+            "schedule": dataclasses.asdict(schedule or CommandSchedule()),
+            "segments": [{"time": t, "kind": kind} for t, kind in segments],
+            **_record_metadata(record, summary),
+        }
         write_json(tmp / METADATA, metadata)
-        if capture is not None:
-            captured = capture_markers(rec.markers, sim.capture_rate, rng, capture)
-            write_c3d(tmp / C3D, captured, sim.capture_rate)
     return summary
+
+
+def _truth_piece(
+    piece: SessionRecord, threshold: float, start: int, last_contact: list[int]
+) -> pd.DataFrame:
+    return touchdowns(
+        piece.time,
+        piece.contact_force,
+        piece.sole_position,
+        piece.sole_quaternion,
+        piece.valid,
+        threshold=threshold,
+        trunk_position=piece.trunk_position,
+        trunk_quaternion=piece.trunk_quaternion,
+        start=start,
+        last_contact=last_contact,
+    )
 
 
 def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.DataFrame:

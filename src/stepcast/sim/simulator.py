@@ -11,15 +11,16 @@ the one Python loop of stepcast; it fills preallocated buffers by index and retu
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from stepcast.errors import InvalidConfigError
+from stepcast.errors import InvalidConfigError, PhysicsError
 from stepcast.gait.control import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
 from stepcast.gait.cpg import LEGS, support_leg
 from stepcast.geometry import quat_yaw, wrap_angle
@@ -27,6 +28,20 @@ from stepcast.robot.individuals import Individual
 from stepcast.sim.mjcf import ModelIndex, load_model
 
 GRAVITY = 9.81  # [m/s^2]
+#: MuJoCo's warnings that mean the simulation has gone wrong (it resets the state on them).
+UNSTABLE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+_last_warning: list[str] = []
+
+
+def _keep_warning(message: str) -> None:
+    """MuJoCo's warning handler while stepcast simulates: instead of printing and appending to
+    ``MUJOCO_LOG.TXT`` in the working directory, keep the text for ``Body.check_stable``."""
+    _last_warning[:] = [message.strip()]
 
 
 @dataclass(frozen=True)
@@ -179,6 +194,7 @@ class Body:
     """
 
     def __init__(self, individual: Individual, sim: SimulationConfig) -> None:
+        mujoco.set_mju_user_warning(_keep_warning)
         self.sim = sim
         self.model = load_model(individual, sim.physics_dt)
         self.index = ModelIndex.of(self.model)
@@ -204,6 +220,17 @@ class Body:
             mujoco.mj_step(model, data, nstep=self.chunk)
             if frames is not None:
                 frames[c] = data.site_xpos[self.index.marker_sites]
+
+    def check_stable(self) -> None:
+        """Raise ``PhysicsError`` if MuJoCo has warned that the simulation went unstable."""
+        for kind in UNSTABLE:
+            if self.data.warning[kind].number:
+                what = _last_warning[0] if _last_warning else mujoco.mjtWarning(kind).name
+                raise PhysicsError(
+                    f"MuJoCo found the simulation unstable by t = {self.data.time:.2f} s ({what}); "
+                    "the robot's servo gains, masses or inertias, or the physics step, do not "
+                    "simulate: lower servo_gain or physics_dt (docs/robot-file.md)"
+                )
 
     @property
     def cos_tilt(self) -> float:
@@ -234,13 +261,15 @@ class Body:
 
 
 def _new_record(
-    command_target: NDArray[np.float64], sim: SimulationConfig, body: Body
+    command_target: NDArray[np.float64], sim: SimulationConfig, body: Body, start: int = 0
 ) -> SessionRecord:
+    """Empty buffers for ticks ``start`` to ``start + len(command_target)`` of a session."""
     n = len(command_target)
     chunks, ticks_per_frame = sim.capture_schedule
-    n_frames = n * chunks // ticks_per_frame
+    first_frame = start * chunks // ticks_per_frame
+    n_frames = (start + n) * chunks // ticks_per_frame - first_frame
     return SessionRecord(
-        time=sim.gait_dt * np.arange(1, n + 1),
+        time=sim.gait_dt * np.arange(start + 1, start + n + 1),
         command_target=command_target.copy(),
         command=np.empty((n, 3)),
         phase=np.empty(n),
@@ -253,10 +282,156 @@ def _new_record(
         sole_quaternion=np.empty((n, 2, 4)),
         contact_force=np.empty((n, 2)),
         markers=np.empty((n_frames, len(body.index.marker_sites), 3)),
-        marker_time=np.arange(1, n_frames + 1) / sim.capture_rate,
+        marker_time=np.arange(first_frame + 1, first_frame + n_frames + 1) / sim.capture_rate,
         fallen=np.zeros(n, dtype=bool),
         valid=np.ones(n, dtype=bool),
         body_weight=body.weight,
+    )
+
+
+#: Simulated seconds per piece of a streamed session: its buffers, and a Parquet row group.
+CHUNK_SECONDS = 60.0
+
+
+def _plan(
+    rec: SessionRecord,
+    targets: NDArray[np.float64],
+    command_target: NDArray[np.float64],
+    a: int,
+    b: int,
+    k: int,
+    since_start: int,
+    g_start: NDArray[np.float64],
+    gait: GaitConfig,
+    sim: SimulationConfig,
+) -> None:
+    """The open-loop gait from tick ``k`` to the end of the piece of ticks [a, b), for a gait that
+    (re)started ``since_start`` ticks before ``k``: settling first, then walking."""
+    settle = round(sim.settle_time / sim.gait_dt)
+    rec.command[k - a :], rec.phase[k - a :], targets[k - a :] = gait_schedule(
+        command_target[k:b],
+        gait,
+        sim,
+        g_start=g_start,
+        walked=max(since_start - settle, 0),
+        settle=max(settle - since_start, 0),
+    )
+
+
+def session_chunks(
+    individual: Individual,
+    command_target: NDArray[np.float64],
+    sim: SimulationConfig | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    frame_every: int = 1,
+    chunk_seconds: float = CHUNK_SECONDS,
+) -> Iterator[SessionRecord]:
+    """Walk ``individual`` through a command sequence, one command per gait tick, yielding the
+    record in pieces of ``chunk_seconds`` as it is simulated, so that memory does not grow with
+    the session.
+
+    Each piece is a ``SessionRecord`` of its ticks (times, and marker frames, continue from the
+    previous piece); its ``falls`` and ``stumbles`` are the session's lists so far (a stumble
+    may still turn into a fall in the next piece: read them from the last piece).
+
+    Args:
+        individual: the robot, with its imperfections and gait configuration.
+        command_target: shape (n_ticks, 3), the desired command at each tick, in [-1, 1]; the gait
+            rate-limits it. The session starts (and restarts after each fall) with
+            ``sim.settle_time`` of standing.
+        sim: clock and fall detection; defaults to ``SimulationConfig()``.
+        progress: called as ``progress(done_ticks, n_ticks)`` about once per simulated second.
+        on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
+            it must not change the data.
+    """
+    sim = sim or SimulationConfig()
+    command_target = validate_command(command_target).reshape(-1, 3)
+    n = len(command_target)
+    gait = individual.gait
+    body = Body(individual, sim)
+    model, data, index = body.model, body.data, body.index
+    chunks, ticks_per_frame = sim.capture_schedule
+    per_chunk = ticks_per_frame * max(1, round(chunk_seconds / sim.gait_dt / ticks_per_frame))
+    servo_qpos, trunk, soles = index.servo_qpos, index.trunk_body, index.sole_sites
+    sole_quat = np.empty(4)
+    cos_stumble, cos_recovered = math.cos(sim.stumble_tilt), math.cos(0.5 * sim.stumble_tilt)
+    report_every = max(1, round(1.0 / sim.gait_dt))
+    falls: list[float] = []
+    stumbles: list[float] = []
+    stumbling = False
+    restart = 0  # tick at which the gait last (re)started, settling first
+    g_last = np.zeros(3)  # the rate-limited command before the piece's first tick
+    invalid_until = sim.warmup_ticks  # ticks before this one are settling or recovering
+
+    for a in range(0, n, per_chunk):
+        b = min(n, a + per_chunk)
+        rec = _new_record(command_target[a:b], sim, body, a)
+        rec.falls, rec.stumbles = falls, stumbles
+        targets = np.empty((b - a, 12))
+
+        _plan(rec, targets, command_target, a, b, a, a - restart, g_last, gait, sim)
+        rec.valid[: max(0, invalid_until - a)] = False
+        markers = rec.markers
+        frame = 0
+        for k in range(a, b):
+            j = k - a
+            captured = (k + 1) % ticks_per_frame == 0
+            body.tick(targets[j], markers[frame : frame + chunks] if captured else None)
+            frame += chunks if captured else 0
+
+            rec.joints_commanded[j] = body.setpoint
+            rec.joints_measured[j] = data.qpos[servo_qpos]
+            rec.trunk_position[j] = data.xpos[trunk]
+            rec.trunk_quaternion[j] = data.xquat[trunk]
+            rec.sole_position[j] = data.site_xpos[soles]
+            for leg in range(2):
+                mujoco.mju_mat2Quat(sole_quat, data.site_xmat[soles[leg]])
+                rec.sole_quaternion[j, leg] = sole_quat
+            rec.contact_force[j] = body.contact_force()
+
+            cos_tilt = body.cos_tilt
+            if body.fallen():
+                falls.append(float(rec.time[j]))
+                rec.fallen[j] = True
+                if stumbling:  # the tilt that led to the fall is not a stumble: not recovered
+                    stumbles.pop()
+                stumbling = False
+                invalid_until = k + 1 + sim.warmup_ticks
+                rec.valid[j : invalid_until - a] = False
+                body.reset()
+                restart = k + 1
+                if k + 1 < b:
+                    _plan(rec, targets, command_target, a, b, k + 1, 0, np.zeros(3), gait, sim)
+            elif cos_tilt < cos_stumble:
+                if not stumbling:
+                    stumbles.append(float(rec.time[j]))
+                    stumbling = True
+            elif stumbling and cos_tilt > cos_recovered:
+                stumbling = False
+            if on_frame is not None and k % frame_every == 0:
+                on_frame(model, data)
+            if progress is not None and (k + 1) % report_every == 0:
+                progress(k + 1, n)
+        body.check_stable()
+        g_last = np.zeros(3) if restart == b else rec.command[-1].copy()
+        rec.support[:] = support_leg(rec.phase)
+        yield rec
+    if progress is not None:
+        progress(n, n)
+
+
+def concatenate_records(pieces: Iterable[SessionRecord]) -> SessionRecord:
+    """One record from the consecutive pieces ``session_chunks`` yields."""
+    pieces = list(pieces)
+    arrays = {
+        f.name: np.concatenate([getattr(p, f.name) for p in pieces])
+        for f in dataclasses.fields(SessionRecord)
+        if f.name not in ("falls", "stumbles", "body_weight")
+    }
+    last = pieces[-1]
+    return SessionRecord(
+        **arrays, falls=list(last.falls), stumbles=list(last.stumbles), body_weight=last.body_weight
     )
 
 
@@ -268,88 +443,10 @@ def simulate_session(
     on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     frame_every: int = 1,
 ) -> SessionRecord:
-    """Walk ``individual`` through a command sequence, one command per gait tick.
-
-    Args:
-        individual: the robot, with its imperfections and gait configuration.
-        command_target: shape (n_ticks, 3), the desired command at each tick, in [-1, 1]; the gait
-            rate-limits it. The session starts (and restarts after each fall) with
-            ``sim.settle_time`` of standing.
-        sim: clock and fall detection; defaults to ``SimulationConfig()``.
-        progress: called as ``progress(done_ticks, n_ticks)`` about once per simulated second.
-        on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
-            it must not change the data.
-
-    Returns:
-        The session's record at the gait rate.
-    """
-    sim = sim or SimulationConfig()
-    command_target = validate_command(command_target).reshape(-1, 3)
-    n = len(command_target)
-    gait = individual.gait
-    body = Body(individual, sim)
-    model, data, index = body.model, body.data, body.index
-    rec = _new_record(command_target, sim, body)
-    settle = round(sim.settle_time / sim.gait_dt)
-    targets = np.empty((n, 12))
-
-    def plan(start: int) -> None:  # the open-loop gait from tick ``start`` on
-        rec.command[start:], rec.phase[start:], targets[start:] = gait_schedule(
-            command_target[start:], gait, sim, settle=min(n - start, settle)
-        )
-
-    plan(0)
-    rec.valid[: sim.warmup_ticks] = False
-    chunks, ticks_per_frame = sim.capture_schedule
-    markers = rec.markers
-    frame = 0
-    servo_qpos, trunk, soles = index.servo_qpos, index.trunk_body, index.sole_sites
-    sole_quat = np.empty(4)
-    cos_stumble, cos_recovered = math.cos(sim.stumble_tilt), math.cos(0.5 * sim.stumble_tilt)
-    stumbling = False
-    report_every = max(1, round(1.0 / sim.gait_dt))
-
-    for k in range(n):
-        captured = (k + 1) % ticks_per_frame == 0
-        body.tick(targets[k], markers[frame : frame + chunks] if captured else None)
-        frame += chunks if captured else 0
-
-        rec.joints_commanded[k] = body.setpoint
-        rec.joints_measured[k] = data.qpos[servo_qpos]
-        rec.trunk_position[k] = data.xpos[trunk]
-        rec.trunk_quaternion[k] = data.xquat[trunk]
-        rec.sole_position[k] = data.site_xpos[soles]
-        for leg in range(2):
-            mujoco.mju_mat2Quat(sole_quat, data.site_xmat[soles[leg]])
-            rec.sole_quaternion[k, leg] = sole_quat
-        rec.contact_force[k] = body.contact_force()
-
-        cos_tilt = body.cos_tilt
-        if body.fallen():
-            rec.falls.append(float(rec.time[k]))
-            rec.fallen[k] = True
-            if stumbling:  # the tilt that led to the fall is not a stumble: it was not recovered
-                rec.stumbles.pop()
-            stumbling = False
-            rec.valid[k : min(n, k + 1 + sim.warmup_ticks)] = False
-            body.reset()
-            if k + 1 < n:
-                plan(k + 1)
-        elif cos_tilt < cos_stumble:
-            if not stumbling:
-                rec.stumbles.append(float(rec.time[k]))
-                stumbling = True
-        elif stumbling and cos_tilt > cos_recovered:
-            stumbling = False
-        if on_frame is not None and k % frame_every == 0:
-            on_frame(model, data)
-        if progress is not None and (k + 1) % report_every == 0:
-            progress(k + 1, n)
-
-    rec.support[:] = support_leg(rec.phase)
-    if progress is not None:
-        progress(n, n)
-    return rec
+    """The whole record of ``session_chunks`` (same arguments) at once, at the gait rate."""
+    return concatenate_records(
+        session_chunks(individual, command_target, sim, progress, on_frame, frame_every)
+    )
 
 
 __all__ = [
@@ -357,7 +454,9 @@ __all__ = [
     "Body",
     "SessionRecord",
     "SimulationConfig",
+    "concatenate_records",
     "gait_schedule",
+    "session_chunks",
     "simulate_session",
     "standing_pose",
 ]

@@ -21,7 +21,11 @@ MIN_AIRBORNE = 3
 
 
 def touchdown_ticks(
-    in_contact: NDArray[np.bool_], valid: NDArray[np.bool_], min_airborne: int = MIN_AIRBORNE
+    in_contact: NDArray[np.bool_],
+    valid: NDArray[np.bool_],
+    min_airborne: int = MIN_AIRBORNE,
+    start: int = 0,
+    last_contact: int = -1,
 ) -> NDArray[np.int64]:
     """Ticks at which a foot lands: in contact after at least ``min_airborne`` ticks in the air.
 
@@ -30,19 +34,19 @@ def touchdown_ticks(
         valid: shape (n,), False where the record must not be used (falls, resets, settling).
         min_airborne: ticks off the ground before a contact counts as a touch-down, so that a foot
             that chatters on landing is one touch-down.
+        start: the tick number of ``in_contact[0]``, for a record that arrives in pieces.
+        last_contact: the last tick in contact before ``start`` (-1: none).
 
     Returns:
-        Tick indices, ascending.
+        Tick numbers (``start`` + index), ascending.
     """
     contact = np.asarray(in_contact, dtype=bool)
-    tick = np.arange(len(contact))
+    tick = start + np.arange(len(contact))
     # the last tick in contact strictly before each tick (-1: none yet)
-    last = np.maximum.accumulate(np.where(contact, tick, -1))
-    previous = np.concatenate(([-1], last[:-1]))
+    last = np.maximum.accumulate(np.where(contact, tick, last_contact))
+    previous = np.concatenate(([last_contact], last[:-1]))
     airborne_before = tick - 1 - previous
-    ticks = np.flatnonzero(
-        contact & (airborne_before >= min_airborne) & np.asarray(valid, dtype=bool)
-    )
+    ticks = tick[contact & (airborne_before >= min_airborne) & np.asarray(valid, dtype=bool)]
     return ticks[ticks > 0]
 
 
@@ -80,6 +84,8 @@ def touchdowns(
     min_airborne: int = MIN_AIRBORNE,
     trunk_position: NDArray[np.float64] | None = None,
     trunk_quaternion: NDArray[np.float64] | None = None,
+    start: int = 0,
+    last_contact: list[int] | None = None,
 ) -> pd.DataFrame:
     """Table of every foot touch-down, sorted by time.
 
@@ -90,6 +96,9 @@ def touchdowns(
         sole_quaternion: shape (n, 2, 4) world sole orientations (w, x, y, z).
         valid: shape (n,).
         threshold: contact force above which a foot is on the ground [N].
+        start: the tick number of the first row, for a record that arrives in pieces.
+        last_contact: per foot, the last tick in contact before ``start`` (-1: none); updated in
+            place to the last tick in contact of this piece, ready for the next.
 
     Returns:
         Columns ``time`` [s], ``tick``, ``leg`` ("left"/"right"), ``x``, ``y``, ``z`` [m],
@@ -97,17 +106,22 @@ def touchdowns(
         touch-down; the same with prefix ``other_`` for the other sole at that tick; and, where the
         trunk pose is given, ``trunk_x``, ``trunk_y``, ``trunk_yaw``.
     """
+    last_contact = [-1, -1] if last_contact is None else last_contact
     rows = []
     for leg in range(2):
-        ticks = touchdown_ticks(contact_force[:, leg] > threshold, valid, min_airborne)
+        contact = contact_force[:, leg] > threshold
+        ticks = touchdown_ticks(contact, valid, min_airborne, start, last_contact[leg])
+        if contact.any():
+            last_contact[leg] = start + int(np.flatnonzero(contact)[-1])
+        at = ticks - start
         columns: dict[str, object] = {
-            "time": time[ticks],
+            "time": time[at],
             "tick": ticks.astype(np.int64),
             "leg": LEGS[leg],
         }
         for prefix, foot in (("", leg), ("other_", 1 - leg)):
-            p = sole_position[ticks, foot]
-            q = sole_quaternion[ticks, foot]
+            p = sole_position[at, foot]
+            q = sole_quaternion[at, foot]
             columns.update(
                 {
                     f"{prefix}x": p[:, 0],
@@ -121,9 +135,9 @@ def touchdowns(
                 }
             )
         if trunk_position is not None and trunk_quaternion is not None:
-            columns["trunk_x"] = trunk_position[ticks, 0]
-            columns["trunk_y"] = trunk_position[ticks, 1]
-            columns["trunk_yaw"] = quat_yaw(trunk_quaternion[ticks])
+            columns["trunk_x"] = trunk_position[at, 0]
+            columns["trunk_y"] = trunk_position[at, 1]
+            columns["trunk_yaw"] = quat_yaw(trunk_quaternion[at])
         rows.append(pd.DataFrame(columns))
     table = pd.concat(rows, ignore_index=True)
     return table.sort_values(["tick", "leg"], kind="stable").reset_index(drop=True)

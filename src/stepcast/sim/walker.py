@@ -109,6 +109,7 @@ class Walker:
         while self.time - start < timeout:
             landed = self.tick(command)
             if landed:
+                self.body.check_stable()
                 return self._landing(landed[0])
         raise FellError(f"no foot landed within {timeout:g} s")
 
