@@ -367,15 +367,23 @@ def _steps(args: argparse.Namespace) -> int:
         steps = recording_steps(
             files[0], args.groups, args.gait_log, gait, detector, robot=args.robot or ""
         )
+        parts = [steps]
     else:
-        steps = pd.concat([session_steps(d, detector) for d in args.inputs], ignore_index=True)
+        parts = [session_steps(d, detector) for d in args.inputs]
+        steps = pd.concat(parts, ignore_index=True)
+    dropped = sum(p.attrs.get("implausible_samples", 0) for p in parts)
+    rejected = sum(p.attrs.get("rejected_footsteps", 0) for p in parts)
     if not len(steps):
         raise StepcastError(
             f"no steps detected in {', '.join(str(p) for p in args.inputs)}: nothing to write "
             "(are the detector settings sensible? see 'stepcast steps --help')"
         )
     write_table(steps, args.out)
-    print(f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}")
+    print(
+        f"{len(steps)} steps from {len(args.inputs)} input(s) -> {args.out}"
+        + (f"; {dropped} implausible marker samples made gaps" if dropped else "")
+        + (f"; {rejected} footsteps beyond the legs' reach dropped" if rejected else "")
+    )
     return 0
 
 
@@ -553,8 +561,17 @@ class _Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
+_received: list[int] = []  # signals received during this run
+
+
 def _raise_terminated(signum: int, frame: object) -> None:
+    _received.append(signum)
     raise _Terminated(signum)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    _received.append(signum)
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -579,7 +596,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    _received.clear()
     previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when ignored
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         return handlers[args.subcommand](args)
     except StepcastError as exc:
@@ -589,9 +609,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"stepcast: stopped by {exc}", file=sys.stderr)
         return 128 + exc.signum
     except KeyboardInterrupt:
-        print("stepcast: interrupted", file=sys.stderr)
+        print("stepcast: stopped by SIGINT", file=sys.stderr)
         return 128 + signal.SIGINT
     except Exception as exc:  # a bug, not bad input: one line, unless the user asks for more
+        if _received:  # an interrupt that surfaced as another error (in an import, a C library)
+            print(f"stepcast: stopped by {signal.Signals(_received[0]).name}", file=sys.stderr)
+            return 128 + _received[0]
         if os.environ.get("STEPCAST_DEBUG"):
             raise
         print(

@@ -1,9 +1,10 @@
 """Worker processes that end when the job ends: on success, on an error, and on Ctrl-C or SIGTERM.
 
-Workers start from a clean fork server (not from the parent, whose progress display runs a thread
-that may hold a lock at the moment of a fork), ignore SIGINT (the parent decides what an interrupt
-means), and are killed by the parent the moment its work fails or is interrupted, so that no
-worker is left to hold a lock or a pipe the parent would wait on.
+Workers are forked all at once when the pool opens, with interrupts blocked, so that none can be
+hit by Ctrl-C before it has set itself to ignore SIGINT (the parent decides what an interrupt
+means; a worker interrupted in the middle of a queue operation is how a pool hangs). The parent
+kills them the moment its work fails or is interrupted, so that no worker is left to hold a lock
+or a pipe that the parent would wait on, and none prints anything.
 """
 
 from __future__ import annotations
@@ -11,25 +12,23 @@ from __future__ import annotations
 import multiprocessing
 import signal
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
-#: Modules the fork server imports once, so that each worker starts with them loaded.
-PRELOAD = ["stepcast.sim.session", "stepcast.report.planning"]
 #: How long the parent waits for killed workers to be gone [s].
 KILL_WAIT = 2.0
+INTERRUPTS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 
 
-def _worker_signals() -> None:
+def _worker_start() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)
 
 
-def _context() -> multiprocessing.context.BaseContext:
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(PRELOAD)
-    return context
+def _ready() -> None:
+    """A task that does nothing: submitting one per worker starts them all."""
 
 
 @contextmanager
@@ -39,10 +38,19 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     On an exception in the block (KeyboardInterrupt and SIGTERM included) the workers are killed
     at once, queued work is cancelled and the parent waits at most ``KILL_WAIT`` for them.
     """
-    pool = ProcessPoolExecutor(
-        max_workers=max(1, workers), mp_context=_context(), initializer=_worker_signals
-    )
+    workers = max(1, workers)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
     try:
+        pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("fork"),
+            initializer=_worker_start,
+        )
+        started = [pool.submit(_ready) for _ in range(workers)]  # forks every worker now
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+    try:
+        wait(started)
         yield pool
     except BaseException:
         _kill(pool)

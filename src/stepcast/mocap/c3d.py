@@ -264,12 +264,18 @@ def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float
 
 def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
     import faulthandler
+    import signal
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C, and kills us
     faulthandler.disable()  # a crash here is reported by the parent in one line, not as a dump
     try:
-        conn.send(("ok", _parse(path)))
-    except BaseException as exc:
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        try:
+            result = ("ok", _parse(path))
+        except Exception as exc:
+            result = ("error", f"{type(exc).__name__}: {exc}")
+        conn.send(result)
+    except OSError:  # the parent is gone: nobody to tell
+        pass
     finally:
         conn.close()
 
@@ -291,6 +297,9 @@ def _parse_isolated(path: Path) -> dict[str, object]:
             f"{path}: the C3D parser died reading this file (exit code {process.exitcode}); "
             "the file is malformed"
         ) from None
+    except BaseException:  # an interrupt: the child must not outlive it
+        process.kill()
+        raise
     finally:
         parent.close()
         process.join(timeout=5)

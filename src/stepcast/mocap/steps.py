@@ -34,6 +34,13 @@ from stepcast.geometry import relative_pose, rotate, wrap_angle
 from stepcast.mocap.c3d import Recording, read_c3d
 from stepcast.mocap.groups import GroupIndex, GroupMap
 from stepcast.mocap.markers import centroid, circular_mean, fill_gaps, group_yaw
+from stepcast.mocap.plausibility import (
+    CAPTURE_VOLUME,
+    MAX_SPEED,
+    REFUSE_SHARE,
+    implausible_samples,
+    leg_reach,
+)
 from stepcast.step_transform import step_transform
 
 
@@ -76,6 +83,7 @@ class Trajectories:
     trunk: NDArray[np.float64]  # (n, 3) hip group centroid [m]
     trunk_yaw: NDArray[np.float64]  # (n,) [rad]
     score: NDArray[np.float64]  # (n,) eq. 9 [m], NaN where invalid
+    implausible: int = 0  # marker samples dropped as physically impossible (``plausibility``)
 
 
 def trajectories(
@@ -92,7 +100,18 @@ def trajectories(
     # Work on the grouped markers only: real files carry many other points.
     used = np.unique(np.concatenate([g.markers for g in groups.values()]))
     groups = {name: _reindex(g, used) for name, g in groups.items()}
-    filled = fill_gaps(recording.points[:, used], round(detector.max_gap * rate))
+    points = recording.points[:, used]
+    implausible = implausible_samples(points, rate)
+    for name, group in groups.items():
+        seen = np.isfinite(points[:, group.markers]).all(axis=2).sum()
+        if seen and implausible[:, group.markers].sum() > REFUSE_SHARE * seen:
+            raise RecordingError(
+                f"{recording.source}: most samples of the {name} group are implausible (beyond "
+                f"{CAPTURE_VOLUME:g} m or jumping faster than {MAX_SPEED:g} m/s): the file is "
+                "corrupt, or its units are not what POINT:UNITS says"
+            )
+    points = np.where(implausible[..., None], np.nan, points)
+    filled = fill_gaps(points, round(detector.max_gap * rate))
     # mode="nearest" is a plain convolution: a missing sample spoils only its own window.
     smooth = savgol_filter(filled, window, 2, axis=0, mode="nearest")
     velocity = savgol_filter(filled, window, 2, deriv=1, delta=1.0 / rate, axis=0, mode="nearest")
@@ -106,7 +125,16 @@ def trajectories(
         feet_velocity[:, 0] - feet_velocity[:, 1], axis=1
     )
     score[np.isnan(trunk_yaw)] = np.nan  # no footstep without the trunk's heading
-    return Trajectories(recording.time, feet, feet_velocity, feet_yaw, trunk, trunk_yaw, score)
+    return Trajectories(
+        recording.time,
+        feet,
+        feet_velocity,
+        feet_yaw,
+        trunk,
+        trunk_yaw,
+        score,
+        int(implausible.sum()),
+    )
 
 
 def _reindex(group: GroupIndex, used: NDArray[np.int64]) -> GroupIndex:
@@ -286,8 +314,22 @@ def extract_steps(
     frames, legs = detect_steps(traj, recording.rate, detector)
     steps = footsteps(traj, frames, legs, recording.rate, detector)
     steps.insert(1, "frame", recording.first_frame + frames)
+    reach = leg_reach(traj.trunk[:, 2], traj.feet[:, :, 2])
+    too_long = (
+        np.hypot(steps["q_sagittal"], steps["q_lateral"]).to_numpy() > reach
+        if reach is not None
+        else np.zeros(len(steps), dtype=bool)
+    )
+    if too_long.sum() > REFUSE_SHARE * max(1, len(steps)):
+        raise RecordingError(
+            f"{recording.source}: {too_long.sum()} of {len(steps)} footsteps are longer than the "
+            f"legs can reach ({reach:.2f} m, twice the hip height): the recording is corrupt"
+        )
+    steps = steps[~too_long].reset_index(drop=True)
     if gait_log is not None:
         steps = pair_with_gait_log(steps, gait_log, gait)
+    steps.attrs["implausible_samples"] = traj.implausible
+    steps.attrs["rejected_footsteps"] = int(too_long.sum())
     return steps
 
 

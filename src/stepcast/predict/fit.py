@@ -48,6 +48,14 @@ def fit_predictor(
     if not len(steps):
         raise FitError("the steps table has no usable steps (complete, with a valid gait log)")
     g, leg, q, _ = step_arrays(steps)
+    reach = 2.0 * individual.dimensions.leg_length
+    too_long = np.hypot(q[:, 0], q[:, 1]) > reach
+    if too_long.any():
+        raise FitError(
+            f"{too_long.sum()} footsteps of the table are longer than {individual.name}'s legs can "
+            f"reach ({100 * reach:.0f} cm, twice the leg length): the table is corrupt or from "
+            "another robot"
+        )
     learned = LearnedPredictor(individual.gait).fit(g, leg, q)
     provenance: dict[str, object] = {
         "robot": individual.name,

@@ -37,7 +37,19 @@ def usable_steps(steps: pd.DataFrame) -> pd.DataFrame:
             f"the steps table lacks column(s) {', '.join(missing)}; it needs {', '.join(REQUIRED_COLUMNS)} "
             "(made by 'stepcast steps' with a gait log)"
         )
-    ok = np.isfinite(steps[[*COMMAND_FIELDS, *Q_COLUMNS]].to_numpy(dtype=float)).all(axis=1)
+    try:
+        values = steps[[*COMMAND_FIELDS, *Q_COLUMNS]].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise RecordingError(
+            f"the steps table's {', '.join((*COMMAND_FIELDS, *Q_COLUMNS))} columns must be numbers"
+        ) from None
+    ok = np.isfinite(values).all(axis=1)
+    outside = ok & (np.abs(values[:, :3]) > 1.0 + 1e-9).any(axis=1)
+    if outside.any():
+        raise RecordingError(
+            f"{outside.sum()} steps of the table have commands outside [-1, 1] (e.g. "
+            f"{values[outside][0, :3].tolist()}): the table is corrupt"
+        )
     if "gait_valid" in steps.columns:
         ok &= steps["gait_valid"].to_numpy(dtype=bool)
     return steps[ok].reset_index(drop=True)

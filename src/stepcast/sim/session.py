@@ -33,7 +33,7 @@ from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.mocap.c3d import C3dStream, read_c3d
 from stepcast.mocap.groups import GroupMap
-from stepcast.mocap.steps import StepDetector, extract_steps, trajectories
+from stepcast.mocap.steps import StepDetector, extract_steps, read_table, trajectories
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import marker_labels
 from stepcast.sim.capture import CaptureConfig, CaptureStream
@@ -270,21 +270,53 @@ def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.D
     for name in (C3D, GAIT_LOG, METADATA):
         if not (directory / name).is_file():
             raise RecordingError(f"{directory} is not a stepcast session: {name} is missing")
-    meta = json.loads((directory / METADATA).read_text(encoding="utf-8"))
+    meta = read_metadata(directory)
     recording = read_c3d(directory / C3D)
     groups = GroupMap.stepcast().resolve(recording)
     steps = extract_steps(
         recording,
         groups,
         detector,
-        pd.read_parquet(directory / GAIT_LOG),
-        GaitConfig.from_dict(meta["robot"]["gait"]),
+        read_table(directory / GAIT_LOG, "the session's gait log"),
+        meta_gait(meta, directory),
     )
     steps.insert(0, "session", directory.name)
-    steps.insert(0, "robot", meta["robot"]["name"])
+    steps.insert(0, "robot", str(meta["robot"]["name"]))
     if (directory / TRUTH).is_file():
-        steps = attach_truth(steps, pd.read_parquet(directory / TRUTH))
+        steps = attach_truth(steps, read_table(directory / TRUTH, "the session's ground truth"))
     return steps
+
+
+def read_metadata(directory: Path) -> dict:
+    """A session's ``session.json``, with a one-line error when it is not one."""
+    path = Path(directory) / METADATA
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError) as exc:
+        raise RecordingError(
+            f"{str(path)!r} is not a readable session metadata file ({exc})"
+        ) from None
+    if not (
+        isinstance(meta, dict)
+        and meta.get("format") == "stepcast-session/1"
+        and isinstance(meta.get("robot"), dict)
+        and isinstance(meta["robot"].get("gait"), dict)
+        and "name" in meta["robot"]
+    ):
+        raise RecordingError(
+            f"{str(path)!r} is not a stepcast session's metadata (format stepcast-session/1, "
+            "with the robot and its gait)"
+        )
+    return meta
+
+
+def meta_gait(meta: dict, directory: Path) -> GaitConfig:
+    try:
+        return GaitConfig.from_dict(meta["robot"]["gait"])
+    except (TypeError, InvalidConfigError) as exc:
+        raise RecordingError(
+            f"{directory / METADATA}: the robot's gait is invalid: {exc}"
+        ) from None
 
 
 TRUE_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw", "p_x", "p_y", "p_yaw")
@@ -326,7 +358,7 @@ def detection_report(directory: Path, detector: StepDetector | None = None) -> d
     detector = detector or StepDetector()
     directory = Path(directory)
     steps = session_steps(directory, detector)
-    truth = pd.read_parquet(directory / TRUTH)
+    truth = read_table(directory / TRUTH, "the session's ground truth")
     recording = read_c3d(directory / C3D)
     traj = trajectories(recording, GroupMap.stepcast().resolve(recording), detector)
     lookback = round(detector.lookback * recording.rate)
