@@ -33,7 +33,7 @@ def test_render_cli_and_its_errors(tmp_path, capsys):
         main(["render", "--session", str(tmp_path / "missing"), "--out", str(tmp_path / "x.gif")])
         == 2
     )
-    assert "not a readable stepcast session" in capsys.readouterr().err
+    assert "not a readable session metadata" in capsys.readouterr().err
     assert not (tmp_path / "x.gif").exists()
     with pytest.raises(RenderError):
         render_session(tmp_path / "missing", tmp_path / "y.gif")

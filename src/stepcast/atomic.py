@@ -181,7 +181,13 @@ def claim_output(path: Path, kind: str, force: bool = False, inputs: Iterable[Pa
     text = str(path)
     if not text.strip() or text != text.strip():
         raise OutputError(f"--out {text!r} is not a usable path; give a file or directory name")
-    path = Path(path)
+    try:
+        return _claim(Path(path), text, kind, force, inputs)
+    except OSError as exc:  # a name too long, a loop of links, no permission to look
+        raise OutputError(f"--out {text!r} cannot be used: {exc.strerror or exc}") from None
+
+
+def _claim(path: Path, text: str, kind: str, force: bool, inputs: Iterable[Path]) -> Path:
     for source in inputs:
         if Path(source).exists() and path.exists() and _same(path, Path(source)):
             raise OutputError(

@@ -58,6 +58,14 @@ def _pose(text: str) -> tuple[float, float, float]:
     return _three_numbers(text, "X,Y,HEADING")
 
 
+def _out_path(text: str) -> Path:
+    if not text.strip() or text != text.strip():
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a usable path; give a file or directory name"
+        )
+    return Path(text)
+
+
 def _seed(text: str) -> int:
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"{text!r} must be a non-negative integer")
@@ -122,7 +130,7 @@ def _walk_arguments(sub: argparse._SubParsersAction) -> None:
     )
     walk.add_argument("--minutes", type=_positive_float, default=5.0, help="session length [min]")
     walk.add_argument("--seed", type=_seed, default=1, help="random seed of the commands")
-    walk.add_argument("--out", type=Path, required=True, help="session directory to write")
+    walk.add_argument("--out", type=_out_path, required=True, help="session directory to write")
     walk.add_argument("--gait-rate", type=_positive_float, default=100.0, help="gait loop [Hz]")
     walk.add_argument("--physics-dt", type=_positive_float, default=0.002, help="physics step [s]")
     walk.add_argument(
@@ -148,7 +156,9 @@ def _steps_arguments(sub: argparse._SubParsersAction) -> None:
         description="Inputs are stepcast session directories, or one C3D file with --groups.",
     )
     steps.add_argument("inputs", nargs="+", type=Path, help="session directories or a .c3d file")
-    steps.add_argument("--out", type=Path, required=True, help="steps table to write (.parquet)")
+    steps.add_argument(
+        "--out", type=_out_path, required=True, help="steps table to write (.parquet)"
+    )
     steps.add_argument("--groups", type=Path, help="group map TOML for a C3D file's labels")
     steps.add_argument("--gait-log", type=Path, help="gait log (.csv or .parquet) for a C3D file")
     steps.add_argument("--robot", help="robot whose gait config gives leg angles for a C3D file")
@@ -162,7 +172,7 @@ def _steps_arguments(sub: argparse._SubParsersAction) -> None:
 def _fit_arguments(sub: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", help="fit the learned footstep predictor to a steps table")
     fit.add_argument("steps", type=Path, help="steps table (.parquet) from 'stepcast steps'")
-    fit.add_argument("--out", type=Path, required=True, help="model file to write (.json)")
+    fit.add_argument("--out", type=_out_path, required=True, help="model file to write (.json)")
     fit.add_argument(
         "--robot",
         help="robot (name or .toml) whose gait config c the model is for; "
@@ -185,7 +195,9 @@ def _predict_arguments(sub: argparse._SubParsersAction) -> None:
 
 def _reproduce_arguments(sub: argparse._SubParsersAction) -> None:
     reproduce = sub.add_parser("reproduce", help="the paper's experiments on both robots -> report")
-    reproduce.add_argument("--out", type=Path, required=True, help="results directory to write")
+    reproduce.add_argument(
+        "--out", type=_out_path, required=True, help="results directory to write"
+    )
     reproduce.add_argument("--quick", action="store_true", help="a small version, under a minute")
     reproduce.add_argument("--seed", type=_seed, default=1)
     reproduce.add_argument("--minutes", type=_positive_float, help="walking per robot [min] (5)")
@@ -206,7 +218,7 @@ def _plan_arguments(sub: argparse._SubParsersAction) -> None:
     )
     plan.add_argument("--foot", choices=("left", "right"), required=True, help="the foot to place")
     plan.add_argument(
-        "--out", type=Path, required=True, help="directory for plan.json and plan.png"
+        "--out", type=_out_path, required=True, help="directory for plan.json and plan.png"
     )
     plan.add_argument("--seed", type=_seed, default=1, help="seed of the capture noise")
     _force_argument(plan)
@@ -216,7 +228,7 @@ def _render_arguments(sub: argparse._SubParsersAction) -> None:
     render = sub.add_parser("render", help="render the robot (PNG) or a session (animated GIF)")
     render.add_argument("--robot", default="ariane", help="robot to picture (default: ariane)")
     render.add_argument(
-        "--out", type=Path, required=True, help="PNG (picture), or GIF or MP4 (session)"
+        "--out", type=_out_path, required=True, help="PNG (picture), or GIF or MP4 (session)"
     )
     render.add_argument("--session", type=Path, help="animate this session directory instead")
     render.add_argument(
@@ -294,7 +306,7 @@ def _claim(args: argparse.Namespace, kind: str, inputs: Sequence[Path] = ()) -> 
 def _walk(args: argparse.Namespace) -> int:
     from stepcast.robot.individuals import load_individual
     from stepcast.sim.capture import CaptureConfig
-    from stepcast.sim.session import walk_session
+    from stepcast.sim.session import MAX_MINUTES, walk_session
     from stepcast.sim.simulator import SimulationConfig
 
     sim = SimulationConfig(
@@ -302,6 +314,10 @@ def _walk(args: argparse.Namespace) -> int:
     )
     capture = None if args.no_c3d else CaptureConfig(noise=args.noise / 1000.0)
     individual = load_individual(args.robot)
+    if args.minutes > MAX_MINUTES:
+        raise StepcastError(
+            f"--minutes {args.minutes:g}; valid: more than 0, at most {MAX_MINUTES:g}"
+        )
     _claim(args, "directory")
     start = time.perf_counter()
     with _Progress(f"walking {individual.name}") as progress:
@@ -524,6 +540,7 @@ ANIMATION_SUFFIXES = (".gif", ".mp4")
 def _render(args: argparse.Namespace) -> int:
     from stepcast.robot.individuals import load_individual
     from stepcast.sim.render import render_picture, render_session
+    from stepcast.sim.session import read_metadata
 
     suffix = args.out.suffix.lower()
     if args.session is not None:
@@ -533,6 +550,7 @@ def _render(args: argparse.Namespace) -> int:
                 "*.mp4"
             )
         _claim(args, "file", [args.session])
+        read_metadata(args.session)  # before any progress: a missing session is one line
         with _Progress("rendering") as progress:
             out = render_session(
                 args.session, args.out, seconds=args.seconds or 10.0, progress=progress.update
@@ -611,6 +629,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stepcast: stopped by SIGINT", file=sys.stderr)
         return 128 + signal.SIGINT
+    except OSError as exc:  # the machine, not stepcast: a full disk, a vanished folder
+        if os.environ.get("STEPCAST_DEBUG"):
+            raise
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"stepcast: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
     except Exception as exc:  # a bug, not bad input: one line, unless the user asks for more
         if _received:  # an interrupt that surfaced as another error (in an import, a C library)
             print(f"stepcast: stopped by {signal.Signals(_received[0]).name}", file=sys.stderr)

@@ -263,9 +263,26 @@ def pair_with_gait_log(
         raise RecordingError(
             f"{source} lacks column(s) {', '.join(missing)}; needs {', '.join(GAIT_LOG_COLUMNS)}"
         )
-    log_time = gait_log["time"].to_numpy(dtype=np.float64)
+    try:
+        log_time = gait_log["time"].to_numpy(dtype=np.float64)
+        numbers = gait_log[[*COMMAND_FIELDS, "phase"]].to_numpy(dtype=np.float64)
+    except (TypeError, ValueError):
+        raise RecordingError(
+            f"{source}: time, {', '.join(COMMAND_FIELDS)} and phase must be numbers"
+        ) from None
     if len(log_time) < 2 or not np.all(np.diff(log_time) > 0):
         raise RecordingError(f"{source}: time must increase, with at least two rows")
+    commands = numbers[:, :3]
+    if not np.isfinite(numbers).all() or (np.abs(commands) > 1.0 + 1e-9).any():
+        bad = int(
+            (~np.isfinite(numbers).all(axis=1) | (np.abs(commands) > 1 + 1e-9).any(axis=1)).sum()
+        )
+        raise RecordingError(
+            f"{source}: {bad} rows have a command outside [-1, 1] or a non-finite command or "
+            "phase: the log is corrupt"
+        )
+    if not set(gait_log["support"].astype(str)) <= set(LEGS):
+        raise RecordingError(f"{source}: support must be one of {', '.join(LEGS)}")
     dt = float(np.median(np.diff(log_time)))
     t = steps["time"].to_numpy()
     inside = (t >= log_time[0] - dt) & (t <= log_time[-1] + dt)

@@ -43,7 +43,12 @@ def usable_steps(steps: pd.DataFrame) -> pd.DataFrame:
         raise RecordingError(
             f"the steps table's {', '.join((*COMMAND_FIELDS, *Q_COLUMNS))} columns must be numbers"
         ) from None
-    ok = np.isfinite(values).all(axis=1)
+    if np.isinf(values).any():
+        raise RecordingError(
+            f"{int(np.isinf(values).any(axis=1).sum())} steps of the table hold infinite commands "
+            "or footsteps: the table is corrupt"
+        )
+    ok = np.isfinite(values).all(axis=1)  # NaN: not paired with a gait log, or not measured
     outside = ok & (np.abs(values[:, :3]) > 1.0 + 1e-9).any(axis=1)
     if outside.any():
         raise RecordingError(

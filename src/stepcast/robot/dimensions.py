@@ -58,6 +58,11 @@ class RobotDimensions:
             low, high = RANGES[f.name]
             n = 3 if f.name == "trunk_size" else 1
             values = value if isinstance(value, tuple | list) else (value,)
+            if n == 1 and isinstance(value, tuple | list):
+                raise InvalidConfigError(
+                    f"robot dimension {f.name}={value!r}: need one number from {low:g} to "
+                    f"{high:g} {UNITS[f.name]}"
+                )
             if n == 3 and (not isinstance(value, tuple | list) or len(value) != 3):
                 raise InvalidConfigError(
                     f"robot dimension {f.name}={value!r}: need a list of 3 numbers (depth, "

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from stepcast.errors import InvalidConfigError
 
 #: Noise values skipped per draw when a stream skips ahead (bounds its memory).
-SKIP_VALUES = 1_000_000
+SKIP_VALUES = 100_000
 
 
 @dataclass(frozen=True)

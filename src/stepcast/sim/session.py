@@ -100,7 +100,11 @@ def trunk_table(rec: SessionRecord) -> pd.DataFrame:
     )
 
 
-def truth_table(rec: SessionRecord, sim: SimulationConfig) -> pd.DataFrame:
+def truth_table(
+    rec: SessionRecord, sim: SimulationConfig, start: int = 0, last_contact: list[int] | None = None
+) -> pd.DataFrame:
+    """The true touch-downs of a record, or of one piece of it (``truth.touchdowns``: ``start`` is
+    the piece's first tick, ``last_contact`` carries each foot's last contact between pieces)."""
     return touchdowns(
         rec.time,
         rec.contact_force,
@@ -110,6 +114,8 @@ def truth_table(rec: SessionRecord, sim: SimulationConfig) -> pd.DataFrame:
         threshold=sim.contact_threshold * rec.body_weight,
         trunk_position=rec.trunk_position,
         trunk_quaternion=rec.trunk_quaternion,
+        start=start,
+        last_contact=last_contact,
     )
 
 
@@ -124,11 +130,13 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _record_metadata(rec: SessionRecord, summary: SessionSummary) -> dict[str, object]:
+def _record_metadata(
+    falls: list[float], stumbles: list[float], body_weight: float, summary: SessionSummary
+) -> dict[str, object]:
     return {
-        "falls": rec.falls,
-        "stumbles": rec.stumbles,
-        "body_weight": rec.body_weight,
+        "falls": falls,
+        "stumbles": stumbles,
+        "body_weight": body_weight,
         "summary": dataclasses.asdict(summary),
         "versions": _versions(),
         "clock": "row k of the gait log and trunk tables is time (k + 1) * gait_dt after the start",
@@ -187,7 +195,6 @@ def walk_session(
     n_frames = len(commands) * chunks // ticks_per_frame
     n_markers = len(marker_labels())
     stream = CaptureStream(n_frames, n_markers, sim.capture_rate, rng, capture) if capture else None
-    threshold = None
     last_contact = [-1, -1]
     truth_parts = []
     distance = 0.0
@@ -198,10 +205,10 @@ def walk_session(
         try:
             for piece in session_chunks(individual, commands, sim, progress=progress):
                 start = round(piece.time[0] / sim.gait_dt) - 1
-                threshold = sim.contact_threshold * piece.body_weight
+                body_weight = piece.body_weight
                 gait_log.add(gait_log_table(piece))
                 trunk.add(trunk_table(piece))
-                truth_parts.append(_truth_piece(piece, threshold, start, last_contact))
+                truth_parts.append(truth_table(piece, sim, start, last_contact))
                 xy, valid = piece.trunk_position[:, :2], piece.valid
                 if last_trunk is not None:  # the pair across the pieces' boundary
                     xy = np.concatenate([last_trunk[0][None], xy])
@@ -211,7 +218,8 @@ def walk_session(
                 last_trunk = (piece.trunk_position[-1, :2].copy(), bool(piece.valid[-1]))
                 if c3d is not None and stream is not None:
                     c3d.add(stream.capture(piece.markers))
-                record = piece
+                end, falls, stumbles = float(piece.time[-1]), piece.falls, piece.stumbles
+                del piece  # so that the simulator can free it before it makes the next
         finally:
             gait_log.close()
             trunk.close()
@@ -222,10 +230,10 @@ def walk_session(
         summary = SessionSummary(
             robot=individual.name,
             seed=seed,
-            simulated_seconds=float(record.time[-1]),
+            simulated_seconds=end,
             steps=len(truth),
-            falls=len(record.falls),
-            stumbles=len(record.stumbles),
+            falls=len(falls),
+            stumbles=len(stumbles),
             distance=distance,
         )
         metadata = {
@@ -237,27 +245,10 @@ def walk_session(
             "capture": dataclasses.asdict(capture) if capture is not None else None,
             "schedule": dataclasses.asdict(schedule or CommandSchedule()),
             "segments": [{"time": t, "kind": kind} for t, kind in segments],
-            **_record_metadata(record, summary),
+            **_record_metadata(falls, stumbles, body_weight, summary),
         }
         write_json(tmp / METADATA, metadata)
     return summary
-
-
-def _truth_piece(
-    piece: SessionRecord, threshold: float, start: int, last_contact: list[int]
-) -> pd.DataFrame:
-    return touchdowns(
-        piece.time,
-        piece.contact_force,
-        piece.sole_position,
-        piece.sole_quaternion,
-        piece.valid,
-        threshold=threshold,
-        trunk_position=piece.trunk_position,
-        trunk_quaternion=piece.trunk_quaternion,
-        start=start,
-        last_contact=last_contact,
-    )
 
 
 def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.DataFrame:
@@ -301,7 +292,7 @@ def read_metadata(directory: Path) -> dict:
         and meta.get("format") == "stepcast-session/1"
         and isinstance(meta.get("robot"), dict)
         and isinstance(meta["robot"].get("gait"), dict)
-        and "name" in meta["robot"]
+        and isinstance(meta["robot"].get("name"), str)
     ):
         raise RecordingError(
             f"{str(path)!r} is not a stepcast session's metadata (format stepcast-session/1, "

@@ -417,6 +417,7 @@ def session_chunks(
         g_last = np.zeros(3) if restart == b else rec.command[-1].copy()
         rec.support[:] = support_leg(rec.phase)
         yield rec
+        del rec, targets  # before the next piece is allocated: one piece in memory at a time
     if progress is not None:
         progress(n, n)
 
