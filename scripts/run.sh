@@ -4,4 +4,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/stepcast reproduce --out results "$@"
+# --force replaces an earlier results/ of stepcast's own, never a folder that holds anything else
+.venv/bin/stepcast reproduce --out results --force "$@"
