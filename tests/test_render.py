@@ -37,3 +37,21 @@ def test_render_cli_and_its_errors(tmp_path, capsys):
     assert not (tmp_path / "x.gif").exists()
     with pytest.raises(RenderError):
         render_session(tmp_path / "missing", tmp_path / "y.gif")
+
+
+@pytest.mark.parametrize("source", ["path", "imageio-ffmpeg"])
+def test_session_as_mp4_is_encoded_frame_by_frame(tmp_path, monkeypatch, source):
+    import shutil as shell
+
+    from stepcast.atomic import written_by_stepcast
+
+    if source == "imageio-ffmpeg":  # as on a machine without ffmpeg installed
+        monkeypatch.setattr("stepcast.sim.animation.shutil.which", lambda name: None)
+    elif shell.which("ffmpeg") is None:
+        pytest.skip("no ffmpeg on the PATH here; the imageio-ffmpeg case covers the encoder")
+    session = tmp_path / "s"
+    walk_session(ariane(), minutes=0.05, seed=2, out=session)
+    mp4 = render_session(session, tmp_path / "walk.mp4", seconds=1.0, fps=10, size=(96, 72))
+    data = mp4.read_bytes()
+    assert data[4:8] == b"ftyp" and written_by_stepcast(mp4)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

@@ -3,7 +3,7 @@
 ``GifStream`` writes a GIF89a file itself (header, loop extension, one image per frame, each with
 its own palette) and lets Pillow do what it does well, quantizing and LZW-compressing each frame:
 Pillow's own multi-frame writer keeps every frame until the end. ``Mp4Stream`` pipes raw frames to
-ffmpeg (H.264), when ffmpeg is on the PATH.
+ffmpeg (H.264): the one on the PATH, or the one ``imageio-ffmpeg`` ships.
 """
 
 from __future__ import annotations
@@ -97,15 +97,28 @@ class GifStream:
             self.f.write(b";")
 
 
+def find_ffmpeg() -> str:
+    """ffmpeg on the PATH, else the binary the ``imageio-ffmpeg`` package ships (in the test
+    extra); a one-line error saying how to get one otherwise."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        raise RenderError(
+            "MP4 needs ffmpeg: apt-get install ffmpeg, or pip install imageio-ffmpeg; or write a "
+            ".gif"
+        ) from None
+
+
 class Mp4Stream:
     """An H.264 MP4 at ``path``, encoded by ffmpeg as frames arrive on its standard input."""
 
     def __init__(self, path: Path, size: tuple[int, int], fps: float) -> None:
-        ffmpeg = shutil.which("ffmpeg")
-        if ffmpeg is None:
-            raise RenderError(
-                "MP4 needs ffmpeg on the PATH (Debian: apt-get install ffmpeg); or write a .gif"
-            )
+        ffmpeg = find_ffmpeg()
         width, height = size
         if width % 2 or height % 2:
             raise RenderError(f"MP4 needs an even frame size; got {width}x{height}")
