@@ -1,0 +1,132 @@
+"""Dead reckoning: chained predicted footsteps as odometry, and its drift against measured feet.
+
+A window starts at a step whose previous step (the other foot) landed at most ``FOOTPRINT_BREAK``
+before, and runs for ``horizon`` seconds of uninterrupted walking. Its start pose is measured; from
+there each step's predicted footstep is chained: for a ``paper`` model p = T(q) from the support
+foot's pose at the step (where the support foot is then), for a ``footprint`` model f from where
+the other foot landed. Drift is the distance [cm] and heading difference [deg] between the chained
+pose of the window's last landing and the measured one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from stepcast.gait.control import GaitConfig
+from stepcast.geometry import wrap_angle
+from stepcast.predict.models import FOOTPRINT_BREAK, TermPredictor, footprint_targets, target_values
+from stepcast.predict.validation import folds, step_arrays
+
+HORIZONS = (1.0, 2.0, 5.0, 10.0, 30.0)  # [s]
+START_EVERY = 5  # a window starts at every fifth step
+
+
+def chain(start: NDArray[np.float64], footsteps: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Poses (m + 1, 3) from ``start`` (x, y, yaw) after each footstep (m, 3) in turn, each in the
+    frame of the pose before it. Headings are left unwrapped."""
+    heading = start[2] + np.concatenate([[0.0], np.cumsum(footsteps[:, 2])])
+    c, s = np.cos(heading[:-1]), np.sin(heading[:-1])
+    moves = np.column_stack(
+        [c * footsteps[:, 0] - s * footsteps[:, 1], s * footsteps[:, 0] + c * footsteps[:, 1]]
+    )
+    xy = start[:2] + np.concatenate([[[0.0, 0.0]], np.cumsum(moves, axis=0)])
+    return np.column_stack([xy, heading])
+
+
+def _windows(
+    t: NDArray[np.float64], startable: NDArray[np.bool_], horizon: float
+) -> list[tuple[int, int]]:
+    gap = np.concatenate([[0], np.cumsum(np.diff(t) > FOOTPRINT_BREAK)])
+    out = []
+    for start in range(0, len(t), START_EVERY):
+        if not startable[start]:
+            continue
+        end = int(np.searchsorted(t, t[start] + horizon))
+        if end < len(t) and gap[end] == gap[start]:
+            out.append((start, end))
+    return out
+
+
+def drift(
+    steps: pd.DataFrame,
+    footsteps: dict[str, tuple[NDArray[np.float64], str]],
+    horizons: Sequence[float] = HORIZONS,
+    allowed: NDArray[np.int64] | None = None,
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Drift of each predictor's chained footsteps, per horizon.
+
+    Args:
+        steps: a steps table (measured foot poses), any order.
+        footsteps: per name, ``(footsteps (n, 3) in the table's row order, target)``.
+        allowed: per row, a group label (a cross-validation fold); a window must stay within one.
+
+    Returns:
+        ``{name: {horizon: {"windows", "position_mean_cm", "yaw_mean_deg"}}}`` (horizon as text).
+    """
+    errors: dict[str, dict[float, list[tuple[float, float]]]] = {
+        name: {h: [] for h in horizons} for name in footsteps
+    }
+    has_previous = np.isfinite(footprint_targets(steps)).all(axis=1)
+    group = np.zeros(len(steps), dtype=np.int64) if allowed is None else np.asarray(allowed)
+    for _, rows in steps.groupby(["robot", "session"], sort=True).indices.items():
+        rows = rows[np.argsort(steps["time"].to_numpy()[rows], kind="stable")]
+        s = steps.iloc[rows]
+        t = s["time"].to_numpy(dtype=float)
+        landing = s[["swing_foot_x", "swing_foot_y", "swing_foot_yaw"]].to_numpy(dtype=float)
+        support = s[["support_foot_x", "support_foot_y", "support_foot_yaw"]].to_numpy(dtype=float)
+        for horizon in horizons:
+            for start, end in _windows(t, has_previous[rows], horizon):
+                if len(set(group[rows[start : end + 1]])) != 1:
+                    continue
+                for name, (p, target) in footsteps.items():
+                    first = support[start] if target == "paper" else landing[start - 1]
+                    pose = chain(first, p[rows[start : end + 1]])[-1]
+                    errors[name][horizon].append(
+                        (
+                            float(np.hypot(*(pose[:2] - landing[end, :2]))),
+                            float(abs(wrap_angle(pose[2] - landing[end, 2]))),
+                        )
+                    )
+    return {
+        name: {
+            f"{h:g}": {
+                "windows": len(v),
+                "position_mean_cm": float(100 * np.mean([e[0] for e in v])) if v else np.nan,
+                "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else np.nan,
+            }
+            for h, v in by_horizon.items()
+        }
+        for name, by_horizon in errors.items()
+    }
+
+
+def cross_validated_drift(
+    steps: pd.DataFrame,
+    gait: GaitConfig,
+    models: Sequence[tuple[str, str]],
+    horizons: Sequence[float] = HORIZONS,
+    k: int = 4,
+    rng: np.random.Generator | None = None,
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Drift of each ``(model, target)`` fitted on k - 1 contiguous time blocks and chained on the
+    held-out block, every window inside one held-out block. Names are ``"model/target"``."""
+    rng = rng or np.random.default_rng(0)  # time blocks draw nothing
+    steps = steps.reset_index(drop=True)
+    fold = np.full(len(steps), -1, dtype=np.int64)
+    predicted = {f"{m}/{t}": (np.full((len(steps), 3), np.nan), t) for m, t in models}
+    for i, test in enumerate(folds(steps, k, "blocks", rng)):
+        fold[test] = i
+        train = np.setdiff1d(np.arange(len(steps)), test)
+        g, leg, _, _ = step_arrays(steps.iloc[train])
+        g_test, leg_test, _, _ = step_arrays(steps.iloc[test])
+        for model, target in models:
+            y = target_values(steps.iloc[train], target)
+            predictor = TermPredictor(model, target, gait)
+            if model != "kinematic":
+                predictor.fit(g, leg, y)
+            predicted[f"{model}/{target}"][0][test] = predictor.footsteps(g_test, leg_test)
+    return drift(steps, predicted, horizons, allowed=fold)

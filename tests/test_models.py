@@ -1,0 +1,91 @@
+"""The model family and the footprint target (issue 11's groundwork): exact where it must be."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stepcast.errors import FitError
+from stepcast.gait.cpg import RIGHT
+from stepcast.predict.kinematic import KinematicPredictor
+from stepcast.predict.linear import LearnedPredictor
+from stepcast.predict.models import MODELS, TermPredictor, footprint_targets, target_values
+from stepcast.predict.odometry import chain, cross_validated_drift, drift
+from stepcast.predict.validation import step_arrays, usable_steps
+from stepcast.robot.individuals import ariane
+from stepcast.sim.session import session_steps
+
+
+@pytest.fixture(scope="module")
+def steps(ariane_session):
+    return usable_steps(session_steps(ariane_session))
+
+
+def test_chaining_measured_footprints_gives_back_every_landing(steps):
+    s = steps.sort_values("time").reset_index(drop=True)
+    f = footprint_targets(s)
+    defined = np.flatnonzero(np.isfinite(f).all(axis=1))
+    runs = np.split(defined, np.flatnonzero(np.diff(defined) > 1) + 1)
+    run = max(runs, key=len)  # the longest stretch of steps each following the one before
+    assert len(run) > 10
+    landing = s[["swing_foot_x", "swing_foot_y", "swing_foot_yaw"]].to_numpy()
+    poses = chain(landing[run[0] - 1], f[run])
+    np.testing.assert_allclose(poses[1:, :2], landing[run, :2], atol=1e-9)
+    np.testing.assert_allclose(
+        np.angle(np.exp(1j * (poses[1:, 2] - landing[run, 2]))), 0.0, atol=1e-9
+    )
+
+
+def test_the_lines_model_is_the_papers_learned_predictor(steps):
+    g, leg, q, _ = step_arrays(steps)
+    gait = ariane().gait
+    lines = TermPredictor("lines", "paper", gait).fit(g, leg, q)
+    paper = LearnedPredictor(gait).fit(g, leg, q)
+    np.testing.assert_allclose(lines.predict(g, leg), paper.predict(g, leg), atol=1e-12)
+    np.testing.assert_allclose(lines.footsteps(g, leg), paper.footsteps(g, leg), atol=1e-12)
+
+
+def test_kinematic_and_calibrated_models(steps):
+    g, leg, q, _ = step_arrays(steps)
+    gait = ariane().gait
+    kinematic = TermPredictor("kinematic", "paper", gait)
+    np.testing.assert_allclose(
+        kinematic.predict(g, leg), KinematicPredictor(gait).predict(g, leg), atol=1e-12
+    )
+    calibrated = TermPredictor("calibrated", "paper", gait).fit(g, leg, q)
+    mirror = np.where((leg == RIGHT)[:, None], [1.0, -1.0, -1.0], 1.0)
+    residual = (q - calibrated.predict(g, leg)) * mirror  # as a left step sees it
+    np.testing.assert_allclose(residual.mean(axis=0), 0.0, atol=1e-12)  # the offset takes it
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_every_model_fits_both_targets(steps, model):
+    g, leg, _, _ = step_arrays(steps)
+    for target in ("paper", "footprint"):
+        predictor = TermPredictor(model, target, ariane().gait)
+        if model != "kinematic":
+            predictor.fit(g, leg, target_values(steps, target))
+        p = predictor.footsteps(g, leg)
+        assert p.shape == (len(steps), 3) and np.isfinite(p).all()
+        assert set(predictor.to_dict()) == {"sagittal", "lateral", "yaw"}
+
+
+def test_measured_footprints_drift_nothing_and_models_drift_something(steps):
+    measured = footprint_targets(steps)
+    out = drift(steps, {"measured": (np.nan_to_num(measured), "footprint")}, horizons=(2.0,))
+    assert out["measured"]["2"]["windows"] > 5
+    assert out["measured"]["2"]["position_mean_cm"] < 1e-6
+    cv = cross_validated_drift(
+        steps, ariane().gait, [("kinematic", "paper"), ("hybrid", "footprint")], horizons=(2.0,)
+    )
+    for name in ("kinematic/paper", "hybrid/footprint"):
+        assert cv[name]["2"]["position_mean_cm"] > 0.1
+
+
+def test_bad_model_or_target_is_refused():
+    with pytest.raises(FitError, match="valid: lines"):
+        TermPredictor("elbow", "paper", ariane().gait)
+    with pytest.raises(FitError, match="valid: paper, footprint"):
+        TermPredictor("lines", "ankle", ariane().gait)
+    with pytest.raises(FitError, match="predicts no trunk-frame"):
+        TermPredictor("kinematic", "footprint", ariane().gait).predict(np.zeros((1, 3)), ["left"])
