@@ -89,3 +89,43 @@ def test_bad_model_or_target_is_refused():
         TermPredictor("lines", "ankle", ariane().gait)
     with pytest.raises(FitError, match="predicts no trunk-frame"):
         TermPredictor("kinematic", "footprint", ariane().gait).predict(np.zeros((1, 3)), ["left"])
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_fit_writes_a_model_file_that_reads_back_and_predicts_the_same(steps, tmp_path, model):
+    from stepcast.predict.fit import fit_predictor
+    from stepcast.predict.model_file import load_model
+
+    for target in ("paper", "footprint"):
+        if (model, target) == ("lines", "paper"):
+            continue  # format 1, the reproduction's, tested in test_predictors
+        fitted = fit_predictor(steps, ariane(), model=model, target=target)
+        path = tmp_path / f"{model}-{target}.json"
+        fitted.save(path)
+        loaded = load_model(path, ariane().gait)
+        g, leg, _, _ = step_arrays(steps)
+        np.testing.assert_allclose(loaded.footsteps(g, leg), fitted.predictor.footsteps(g, leg))
+        assert loaded.target == target and fitted.provenance["cv_blocks"]["steps"] > 100
+
+
+def test_fit_and_predict_cli_with_a_model_and_target(steps, tmp_path, capsys):
+    import json
+
+    from stepcast.cli import main
+
+    table = tmp_path / "steps.parquet"
+    steps.to_parquet(table)
+    out = tmp_path / "m.json"
+    argv = ["fit", str(table), "--model", "hybrid", "--target", "footprint", "--out", str(out)]
+    assert main(argv) == 0
+    assert "hybrid (footprint target)" in capsys.readouterr().out
+    assert json.loads(out.read_text())["target"] == "footprint"
+    argv = ["predict", "--model", str(out), "--command", "0.5,0,-0.2", "--leg", "right"]
+    assert main(argv) == 0 and "from where the other foot landed" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    doc["axes"]["yaw"]["terms"]["g_turn"] = 0.1  # a term the hybrid model does not have
+    out.write_text(json.dumps(doc))
+    assert main(["predict", "--model", str(out), "--command", "0,0,0", "--leg", "left"]) == 2
+    assert "hybrid model has terms" in capsys.readouterr().err
+    assert main(["fit", str(table), "--model", "elbow", "--out", str(tmp_path / "x.json")]) == 2
+    assert not (tmp_path / "x.json").exists()

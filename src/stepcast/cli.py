@@ -178,6 +178,17 @@ def _fit_arguments(sub: argparse._SubParsersAction) -> None:
         help="robot (name or .toml) whose gait config c the model is for; "
         "default: the steps table's robot",
     )
+    fit.add_argument(
+        "--model",
+        default="lines",
+        help="lines (the paper's, default), linear, hybrid, kinematic, calibrated or scaled "
+        "(docs/predictors.md)",
+    )
+    fit.add_argument(
+        "--target",
+        default="paper",
+        help="paper (q, p = T(q); default) or footprint (from the other foot's landing)",
+    )
     _force_argument(fit)
 
 
@@ -424,8 +435,22 @@ def _fit(args: argparse.Namespace) -> int:
             f"the steps table holds steps of {', '.join(named)}, none of {individual.name}: a "
             f"model for {individual.name} needs its own steps; valid --robot: {', '.join(named)}"
         )
-    fitted = fit_predictor(steps, individual, source=str(args.steps))
+    fitted = fit_predictor(
+        steps, individual, source=str(args.steps), model=args.model, target=args.target
+    )
     fitted.save(args.out)
+    if (args.model, args.target) != ("lines", "paper"):
+        cv = fitted.provenance.get("cv_blocks", {})
+        error = (
+            f"; cross-validated {cv['position_mean_cm']:.2f} cm, {cv['yaw_mean_deg']:.2f} deg"
+            if cv
+            else ""
+        )
+        print(
+            f"fitted {args.model} ({args.target} target) on {fitted.steps} steps of "
+            f"{individual.name}{error} -> {args.out}"
+        )
+        return 0
     m = fitted.predictor.model
     print(
         f"fitted on {fitted.steps} steps of {individual.name}: "
@@ -444,8 +469,14 @@ def _predict(args: argparse.Namespace) -> int:
 
     gait = load_individual(args.robot).gait if args.robot else None
     predictor = load_model(args.model, gait)
-    q = predictor.predict(np.array([args.command]), np.array([args.leg]))[0]
     p = predictor.footsteps(np.array([args.command]), np.array([args.leg]))[0]
+    if getattr(predictor, "target", "paper") == "footprint":
+        print(
+            f"{args.leg} foot lands at x = {100 * p[0]:+.2f} cm, y = {100 * p[1]:+.2f} cm, "
+            f"yaw = {np.degrees(p[2]):+.2f} deg from where the other foot landed"
+        )
+        return 0
+    q = predictor.predict(np.array([args.command]), np.array([args.leg]))[0]
     print(
         f"{args.leg} foot lands at x = {100 * p[0]:+.2f} cm, y = {100 * p[1]:+.2f} cm, "
         f"yaw = {np.degrees(p[2]):+.2f} deg in the support foot's frame "

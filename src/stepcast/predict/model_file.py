@@ -12,8 +12,13 @@ from stepcast.errors import FitError, ModelFileError, NotFittedError, StepcastEr
 from stepcast.gait.control import GaitConfig
 from stepcast.predict.base import ANGLE_NAMES, AXES, AXIS_ANGLE
 from stepcast.predict.linear import LearnedPredictor, LinearFootstepModel
+from stepcast.predict.models import MODELS, TARGETS, TermPredictor
+from stepcast.robot.dimensions import NOMINAL, RobotDimensions
 
-MODEL_FORMAT = "stepcast-footstep-model/1"
+MODEL_FORMAT = "stepcast-footstep-model/1"  # the paper's lines on the paper's target
+#: Any model of ``models.MODELS`` for either target: named terms per axis.
+TERM_MODEL_FORMAT = "stepcast-footstep-model/2"
+TERM_FIELDS = ("format", "model", "description", "target", "axes", "configuration", "provenance")
 
 
 def save_model(path: Path, predictor: LearnedPredictor, provenance: dict[str, object]) -> None:
@@ -114,9 +119,90 @@ def _validate(doc: object, path: Path) -> tuple[GaitConfig, LinearFootstepModel,
     return gait, model, steps
 
 
+def save_term_model(path: Path, predictor: TermPredictor, provenance: dict[str, object]) -> None:
+    """Write a fitted model of the family (``models.TermPredictor``), atomically."""
+    doc = {
+        "format": TERM_MODEL_FORMAT,
+        "model": predictor.name,
+        "description": predictor.spec.description
+        + "; per axis y = kinematic (if true) + sum(coef * term) + intercept on the step mirrored "
+        "to a left step; "
+        + (
+            "p = T(y)"
+            if predictor.target == "paper"
+            else "y is the landing foot in the frame of the other foot's landing"
+        ),
+        "target": predictor.target,
+        "axes": predictor.to_dict(),
+        "configuration": {
+            "c": predictor.gait.gains.tolist(),
+            "gait": predictor.gait.to_dict(),
+            "dimensions": predictor.dims.to_dict(),
+        },
+        "provenance": provenance,
+    }
+    _validate_term_model(doc, Path(path))
+    write_json(path, doc)
+
+
+def _validate_term_model(doc: dict, path: Path) -> TermPredictor:
+    name = f"model file {str(path)!r}"
+    unknown = sorted(set(doc) - set(TERM_FIELDS))
+    if unknown:
+        raise ModelFileError(
+            f"{name}: unknown field(s) {', '.join(unknown)}; valid: {', '.join(TERM_FIELDS)}"
+        )
+    if doc.get("model") not in MODELS or doc.get("target") not in TARGETS:
+        raise ModelFileError(
+            f"{name}: model must be one of {', '.join(MODELS)} and target one of "
+            f"{', '.join(TARGETS)}"
+        )
+    configuration = doc.get("configuration")
+    if not isinstance(configuration, dict) or not isinstance(configuration.get("gait"), dict):
+        raise ModelFileError(f"{name}: 'configuration' must hold the gait configuration 'gait'")
+    try:
+        gait = GaitConfig.from_dict(configuration["gait"])
+        dims = configuration.get("dimensions")
+        dimensions = (
+            RobotDimensions(**{k: tuple(v) if isinstance(v, list) else v for k, v in dims.items()})
+            if isinstance(dims, dict)
+            else NOMINAL
+        )
+    except (TypeError, StepcastError) as exc:
+        raise ModelFileError(f"{name}: configuration: {exc}") from None
+    predictor = TermPredictor(doc["model"], doc["target"], gait, dimensions)
+    axes = doc.get("axes")
+    if not isinstance(axes, dict) or sorted(axes) != sorted(AXES):
+        raise ModelFileError(f"{name}: 'axes' must hold exactly {', '.join(AXES)}")
+    for axis in AXES:
+        entry = axes[axis]
+        if not isinstance(entry, dict) or not isinstance(entry.get("terms"), dict):
+            raise ModelFileError(f"{name}: axes.{axis} must be a table with 'terms'")
+        for term, value in entry["terms"].items():
+            _number(value, f"{name}: axes.{axis}.terms.{term}", -MAX_COEF, MAX_COEF)
+        _number(
+            entry.get("intercept"), f"{name}: axes.{axis}.intercept", -MAX_INTERCEPT, MAX_INTERCEPT
+        )
+        _number(entry.get("residual_std"), f"{name}: axes.{axis}.residual_std", 0.0, MAX_RESIDUAL)
+    try:
+        predictor.set_coefficients(axes)
+    except (KeyError, TypeError, FitError) as exc:
+        raise ModelFileError(f"{name}: {exc}") from None
+    return predictor
+
+
+def _check_configuration(path: Path, model_gait: GaitConfig, gait: GaitConfig | None) -> None:
+    if gait is not None and not np.allclose(model_gait.gains, gait.gains, rtol=0, atol=1e-12):
+        raise ModelFileError(
+            f"model {str(path)!r} was fitted for configuration c = {model_gait.gains.tolist()}, "
+            f"but the robot's is c = {gait.gains.tolist()}: refit it on this robot's steps"
+        )
+
+
 def load_model(path: Path, gait: GaitConfig | None = None) -> LearnedPredictor:
-    """Read and validate a model file; with ``gait``, refuse a model made for another
-    configuration c."""
+    """Read and validate a model file: the paper's lines (format 1, a ``LearnedPredictor``) or any
+    model of the family (format 2, a ``models.TermPredictor``); with ``gait``, refuse a model made
+    for another configuration c."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
@@ -128,16 +214,21 @@ def load_model(path: Path, gait: GaitConfig | None = None) -> LearnedPredictor:
         raise ModelFileError(f"model file {str(path)!r} is not JSON: {exc}") from None
     except OSError as exc:
         raise ModelFileError(f"model file {str(path)!r} cannot be read: {exc.strerror}") from None
+    if isinstance(doc, dict) and doc.get("format") == TERM_MODEL_FORMAT:
+        try:
+            predictor = _validate_term_model(doc, path)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, StepcastError):
+                raise
+            raise ModelFileError(f"model file {str(path)!r} is malformed: {exc}") from None
+        _check_configuration(path, predictor.gait, gait)
+        return predictor  # type: ignore[return-value]
     try:
         model_gait, model, steps = _validate(doc, path)
     except (TypeError, ValueError) as exc:
         if isinstance(exc, StepcastError):
             raise
         raise ModelFileError(f"model file {str(path)!r} is malformed: {exc}") from None
-    if gait is not None and not np.allclose(model_gait.gains, gait.gains, rtol=0, atol=1e-12):
-        raise ModelFileError(
-            f"model {str(path)!r} was fitted for configuration c = {model_gait.gains.tolist()}, "
-            f"but the robot's is c = {gait.gains.tolist()}: refit it on this robot's steps"
-        )
+    _check_configuration(path, model_gait, gait)
     model.n_samples_ = steps
     return LearnedPredictor(gait or model_gait, model)

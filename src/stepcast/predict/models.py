@@ -38,6 +38,7 @@ from stepcast.predict.base import (
     unmirror,
 )
 from stepcast.predict.kinematic import KinematicPredictor
+from stepcast.robot.dimensions import NOMINAL, RobotDimensions
 from stepcast.step_transform import step_transform
 
 TARGETS = ("paper", "footprint")
@@ -124,7 +125,9 @@ def target_values(steps: pd.DataFrame, target: str) -> NDArray[np.float64]:
 class TermPredictor:
     """A model of ``MODELS`` for one target, fitted by least squares (one regression per axis)."""
 
-    def __init__(self, model: str, target: str, gait: GaitConfig) -> None:
+    def __init__(
+        self, model: str, target: str, gait: GaitConfig, dims: RobotDimensions = NOMINAL
+    ) -> None:
         if model not in MODELS:
             raise FitError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
         if target not in TARGETS:
@@ -133,10 +136,12 @@ class TermPredictor:
         self.name = model
         self.target = target
         self.gait = gait
-        self.kinematic = KinematicPredictor(gait)
+        self.dims = dims
+        self.kinematic = KinematicPredictor(gait, dims)
         if not self.spec.terms[0] and not self.spec.intercept:  # nothing to fit
             self.coef_ = [np.zeros(0)] * 3
             self.intercept_ = np.zeros(3)
+            self.residual_std_ = np.full(3, np.nan)
 
     def _terms(self, g: NDArray, leg: NDArray) -> tuple[dict[str, NDArray], NDArray]:
         """Named mirrored terms (n,) and the mirrored kinematic base (n, 3) in the target frame."""
@@ -159,7 +164,7 @@ class TermPredictor:
             raise FitError(f"{keep.sum()} steps with a {self.target} target; need at least 3")
         g, leg, y = g[keep], leg[keep], unmirror(y[keep], leg[keep])
         terms, base = self._terms(g, leg)
-        self.coef_, intercepts = [], []
+        self.coef_, intercepts, spread = [], [], []
         for axis in range(3):
             names = self.spec.terms[axis]
             X = np.column_stack([terms[n] for n in names] + [np.ones(len(g))])
@@ -169,6 +174,7 @@ class TermPredictor:
             if X.shape[1] == 0:
                 self.coef_.append(np.zeros(0))
                 intercepts.append(0.0)
+                spread.append(float(np.std(residual)))
                 continue
             if any(np.ptp(X[:, j]) < 1e-9 for j in range(len(names))):
                 raise FitError(
@@ -178,7 +184,9 @@ class TermPredictor:
             solution = np.linalg.lstsq(X, residual, rcond=None)[0]
             self.coef_.append(solution[: len(names)])
             intercepts.append(float(solution[len(names)]) if self.spec.intercept else 0.0)
+            spread.append(float(np.std(residual - X @ solution, ddof=X.shape[1])))
         self.intercept_ = np.array(intercepts)
+        self.residual_std_ = np.array(spread)
         return self
 
     def predict_target(self, g: ArrayLike, leg: ArrayLike) -> NDArray[np.float64]:
@@ -213,6 +221,32 @@ class TermPredictor:
                     zip(self.spec.terms[i], (float(c) for c in self.coef_[i]), strict=True)
                 ),
                 "intercept": float(self.intercept_[i]),
+                "residual_std": float(self.residual_std_[i]),
             }
             for i, axis in enumerate(AXES)
         }
+
+    def set_coefficients(self, axes: dict[str, dict[str, object]]) -> TermPredictor:
+        """The coefficients ``to_dict`` wrote (a model file's ``axes``); the terms must be the
+        model's own, per axis."""
+        coef, intercepts, spread = [], [], []
+        for i, axis in enumerate(AXES):
+            entry = axes[axis]
+            terms = entry["terms"]
+            if (
+                sorted(terms) != sorted(self.spec.terms[i])
+                or entry["kinematic"] != self.spec.kinematic
+            ):
+                raise FitError(
+                    f"axes.{axis}: the {self.name} model has terms "
+                    f"{', '.join(self.spec.terms[i]) or 'none'} (kinematic: {self.spec.kinematic})"
+                )
+            coef.append(np.array([float(terms[n]) for n in self.spec.terms[i]]))
+            intercepts.append(float(entry["intercept"]))
+            spread.append(float(entry["residual_std"]))
+        self.coef_, self.intercept_, self.residual_std_ = (
+            coef,
+            np.array(intercepts),
+            np.array(spread),
+        )
+        return self
