@@ -129,3 +129,62 @@ def test_fit_and_predict_cli_with_a_model_and_target(steps, tmp_path, capsys):
     assert "hybrid model has terms" in capsys.readouterr().err
     assert main(["fit", str(table), "--model", "elbow", "--out", str(tmp_path / "x.json")]) == 2
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.fixture(scope="module")
+def footprint_model(steps, tmp_path_factory):
+    from stepcast.predict.fit import fit_predictor
+
+    folder = tmp_path_factory.mktemp("odometry")
+    fit_predictor(steps, ariane(), model="hybrid", target="footprint").save(folder / "f.json")
+    fit_predictor(steps, ariane(), model="linear", target="paper").save(folder / "p.json")
+    return folder / "f.json", folder / "p.json"
+
+
+def test_odometry_on_a_session_a_c3d_with_its_gait_log_and_a_gait_log_alone(
+    ariane_session, footprint_model, tmp_path, capsys
+):
+    import json
+
+    import pandas as pd
+
+    from stepcast.cli import main
+    from stepcast.sim.session import C3D, GAIT_LOG
+
+    model = str(footprint_model[0])
+    c3d, log = ariane_session / C3D, ariane_session / GAIT_LOG
+    for name, argv in {
+        "session": [str(ariane_session)],
+        "c3d": [str(c3d), "--gait-log", str(log)],
+        "log": [str(log)],
+    }.items():
+        assert main(["odometry", *argv, "--model", model, "--out", str(tmp_path / name)]) == 0
+        poses = pd.read_parquet(tmp_path / name / "odometry.parquet")
+        assert len(poses) > 100 and np.isfinite(poses[["x", "y", "yaw"]].to_numpy()).all()
+    out = capsys.readouterr().out
+    assert out.count("drift after 5 s") == 2  # with a capture; the gait log alone has none
+    a = json.loads((tmp_path / "session" / "odometry.json").read_text())["drift"]
+    b = json.loads((tmp_path / "c3d" / "odometry.json").read_text())["drift"]
+    assert a == b and (tmp_path / "session" / "drift.png").is_file()
+
+
+def test_odometry_bad_input_is_one_line_and_writes_nothing(
+    ariane_session, footprint_model, tmp_path, capsys
+):
+    import pandas as pd
+
+    from stepcast.cli import main
+    from stepcast.sim.session import GAIT_LOG
+
+    broken_log = tmp_path / "log.parquet"
+    pd.read_parquet(ariane_session / GAIT_LOG).drop(columns=["phase"]).to_parquet(broken_log)
+    cases = [
+        [str(ariane_session), "--model", str(footprint_model[1])],  # a paper-target model
+        [str(broken_log), "--model", str(footprint_model[0])],  # no phase column
+        [str(ariane_session), "--model", str(footprint_model[0]), "--horizons", "5,9000"],
+    ]
+    for argv in cases:
+        assert main(["odometry", *argv, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("stepcast: error:")
+        assert not (tmp_path / "o").exists()

@@ -116,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
         _reproduce_arguments,
         _plan_arguments,
         _render_arguments,
+        _odometry_arguments,
     ):
         add(sub)
     return parser
@@ -255,6 +256,27 @@ def _render_arguments(sub: argparse._SubParsersAction) -> None:
         help="gait command of the picture, SAGITTAL,LATERAL,TURN (0.6,0,0)",
     )
     _force_argument(render)
+
+
+def _odometry_arguments(sub: argparse._SubParsersAction) -> None:
+    odometry = sub.add_parser(
+        "odometry",
+        help="dead-reckon every step with a footprint model; drift against the capture",
+        description="Input: a session directory, a C3D file with --gait-log, or a gait log alone "
+        "(.parquet or .csv) with --robot.",
+    )
+    odometry.add_argument("input", type=Path, help="session directory, .c3d file or gait log")
+    odometry.add_argument("--model", type=Path, required=True, help="footprint model file")
+    odometry.add_argument("--out", type=_out_path, required=True, help="directory to write")
+    odometry.add_argument("--gait-log", type=Path, help="gait log for a C3D file")
+    odometry.add_argument("--groups", type=Path, help="group map TOML for a C3D file's labels")
+    odometry.add_argument("--robot", help="robot whose gait config gives the leg angles")
+    odometry.add_argument(
+        "--horizons",
+        type=lambda text: tuple(_positive_float(v) for v in text.split(",")),
+        help="drift horizons [s], comma-separated (default 1,2,5,10,30, those the recording has)",
+    )
+    _force_argument(odometry)
 
 
 class _Progress:
@@ -601,6 +623,97 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _odometry(args: argparse.Namespace) -> int:
+    import matplotlib.pyplot as plt
+
+    from stepcast.atomic import atomic_directory, write_json, write_table
+    from stepcast.mocap.steps import gait_log_steps, read_table, recording_steps
+    from stepcast.predict.model_file import load_model
+    from stepcast.predict.models import TermPredictor
+    from stepcast.predict.odometry import HORIZONS, dead_reckon, drift
+    from stepcast.predict.validation import usable_steps
+    from stepcast.report.figures import plot_drift, save_figure
+    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.session import read_metadata, session_steps
+
+    predictor = load_model(args.model)
+    if not isinstance(predictor, TermPredictor) or predictor.target != "footprint":
+        raise StepcastError(
+            f"--model {str(args.model)!r} predicts the paper's target; dead reckoning chains "
+            "footprints: fit one with 'stepcast fit --target footprint'"
+        )
+    source = args.input
+    suffix = source.suffix.lower()
+    inputs = [source, args.model, *(p for p in (args.gait_log, args.groups) if p)]
+    _claim(args, "directory", inputs)
+    if source.is_dir():
+        gait = predictor.gait
+        read_metadata(source)
+        steps = session_steps(source)
+    elif suffix == ".c3d":
+        if args.gait_log is None:
+            raise StepcastError("a C3D file needs its robot's --gait-log for the commands")
+        gait = load_individual(args.robot).gait if args.robot else predictor.gait
+        steps = recording_steps(source, args.groups, args.gait_log, gait)
+    elif suffix in (".parquet", ".csv"):
+        gait = load_individual(args.robot).gait if args.robot else predictor.gait
+        steps = gait_log_steps(read_table(source, "gait log"), gait, str(source))
+    else:
+        raise StepcastError(
+            f"{str(source)!r}: give a session directory, a .c3d file or a gait log (.parquet/.csv)"
+        )
+    captured = "swing_foot_x" in steps.columns
+    if captured:
+        steps = usable_steps(steps)
+    if len(steps) < 2:
+        raise StepcastError(f"{str(source)!r}: {len(steps)} usable steps; dead reckoning needs 2")
+    duration = float(steps["time"].max() - steps["time"].min())
+    if args.horizons and max(args.horizons) > duration:
+        raise StepcastError(
+            f"--horizons {max(args.horizons):g} s is longer than the recording's "
+            f"{duration:.1f} s of steps"
+        )
+    horizons = args.horizons or tuple(h for h in HORIZONS if h <= duration)
+    first = None
+    if captured:
+        s = steps.sort_values("time")
+        first = s[["support_foot_x", "support_foot_y", "support_foot_yaw"]].to_numpy()[0]
+    poses = dead_reckon(steps, predictor, first)
+    result: dict[str, object] = {"model": str(args.model), "steps": len(poses)}
+    with atomic_directory(args.out) as tmp:
+        if captured:
+            s = steps.sort_values("time", kind="stable").reset_index(drop=True)
+            for axis, column in (
+                ("x", "swing_foot_x"),
+                ("y", "swing_foot_y"),
+                ("yaw", "swing_foot_yaw"),
+            ):
+                poses[f"measured_{axis}"] = s[column].to_numpy(dtype=float)
+            g, leg = s[["sagittal", "lateral", "turn"]].to_numpy(dtype=float), s["leg"].to_numpy()
+            kinematic = TermPredictor("kinematic", "paper", gait, predictor.dims)
+            footsteps = {
+                f"{predictor.name} (footprint)": (predictor.footsteps(g, leg), "footprint"),
+                "kinematic": (kinematic.footsteps(g, leg), "paper"),
+            }
+            result["drift"] = drift(s, footsteps, horizons)
+            fig, ax = plt.subplots(figsize=(6, 4))
+            plot_drift(result["drift"], ax)
+            save_figure(fig, tmp / "drift.png")
+        write_table(poses, tmp / "odometry.parquet")
+        write_json(tmp / "odometry.json", result)
+    line = f"{len(poses)} steps dead-reckoned -> {args.out}"
+    if captured:
+        mine, base = result["drift"][f"{predictor.name} (footprint)"], result["drift"]["kinematic"]
+        h = "5" if "5" in mine else list(mine)[-1]
+        line += (
+            f"; drift after {h} s {mine[h]['position_mean_cm']:.2f} cm, "
+            f"{mine[h]['yaw_mean_deg']:.2f} deg (kinematic {base[h]['position_mean_cm']:.2f} cm, "
+            f"{base[h]['yaw_mean_deg']:.2f} deg; {mine[h]['windows']} windows)"
+        )
+    print(line)
+    return 0
+
+
 class _Terminated(KeyboardInterrupt):
     """SIGTERM (or SIGHUP), raised in the main thread so that every ``finally`` and atomic output
     cleans up as for Ctrl-C."""
@@ -641,6 +754,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "plan": _plan,
         "reproduce": _reproduce,
         "render": _render,
+        "odometry": _odometry,
     }
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)

@@ -350,6 +350,33 @@ def extract_steps(
     return steps
 
 
+def gait_log_steps(
+    gait_log: pd.DataFrame, gait: GaitConfig, source: str = "gait log"
+) -> pd.DataFrame:
+    """Steps from a gait log alone: one at every support exchange of the gait (the landing leg is
+    the new support leg), with its command, phase and leg angles; no measured footsteps.
+
+    Raises:
+        RecordingError: the log lacks a column, or its values are not a gait's.
+    """
+    missing = [c for c in GAIT_LOG_COLUMNS if c not in gait_log.columns]
+    if missing:
+        raise RecordingError(
+            f"{source} lacks column(s) {', '.join(missing)}; needs {', '.join(GAIT_LOG_COLUMNS)}"
+        )
+    support = gait_log["support"].astype(str).to_numpy()
+    exchange = np.flatnonzero(support[1:] != support[:-1]) + 1
+    if "valid" in gait_log.columns:
+        exchange = exchange[gait_log["valid"].to_numpy(dtype=bool)[exchange]]
+    steps = pd.DataFrame(
+        {
+            "time": gait_log["time"].to_numpy(dtype=float)[exchange],
+            "leg": support[exchange],
+        }
+    )
+    return pair_with_gait_log(steps, gait_log, gait, source)
+
+
 def read_table(path: Path, what: str) -> pd.DataFrame:
     """A table from Parquet (or CSV for ``.csv``), with a one-line error naming ``what`` it is."""
     path = Path(path)

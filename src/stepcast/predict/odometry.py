@@ -16,8 +16,10 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from stepcast.gait.control import GaitConfig
+from stepcast.errors import FitError
+from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
 from stepcast.geometry import wrap_angle
+from stepcast.predict.base import leg_indices
 from stepcast.predict.models import FOOTPRINT_BREAK, TermPredictor, footprint_targets, target_values
 from stepcast.predict.validation import folds, step_arrays
 
@@ -130,3 +132,35 @@ def cross_validated_drift(
                 predictor.fit(g, leg, y)
             predicted[f"{model}/{target}"][0][test] = predictor.footsteps(g_test, leg_test)
     return drift(steps, predicted, horizons, allowed=fold)
+
+
+def dead_reckon(
+    steps: pd.DataFrame, predictor: TermPredictor, start: NDArray[np.float64] | None = None
+) -> pd.DataFrame:
+    """The dead-reckoned landing pose of every step: the predictor's footprints chained in time
+    order from ``start`` (the pose where the foot before the first step landed; the origin when
+    None).
+
+    Returns:
+        Columns ``time``, ``leg``, ``x``, ``y`` [m], ``yaw`` [rad, unwrapped], in time order.
+    """
+    if predictor.target != "footprint":
+        raise FitError(
+            f"dead reckoning chains footprints, and this {predictor.name} model predicts the "
+            f"{predictor.target} target; fit one with --target footprint"
+        )
+    s = steps.sort_values("time", kind="stable").reset_index(drop=True)
+    g = s[list(COMMAND_FIELDS)].to_numpy(dtype=float)
+    leg = leg_indices(s["leg"].to_numpy())
+    poses = chain(
+        np.zeros(3) if start is None else np.asarray(start, float), predictor.footsteps(g, leg)
+    )
+    return pd.DataFrame(
+        {
+            "time": s["time"].to_numpy(dtype=float),
+            "leg": s["leg"].to_numpy(),
+            "x": poses[1:, 0],
+            "y": poses[1:, 1],
+            "yaw": poses[1:, 2],
+        }
+    )

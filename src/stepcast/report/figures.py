@@ -191,3 +191,20 @@ def plot_walk(walk: Walk, ax: Axes | None = None) -> Axes:
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=7)
     return ax
+
+
+def plot_drift(drift: dict[str, dict[str, dict[str, float]]], ax) -> None:
+    """Dead-reckoning drift [cm] against horizon [s], one line per predictor
+    (``predict.odometry.drift``'s result)."""
+    for name, by_horizon in drift.items():
+        horizons = [float(h) for h in by_horizon if by_horizon[h]["windows"]]
+        values = [by_horizon[f"{h:g}"]["position_mean_cm"] for h in horizons]
+        ax.plot(horizons, values, marker="o", label=name)
+    ax.set_xlabel("horizon [s]")
+    ax.set_ylabel("position drift [cm]")
+    ax.set_xscale("log")
+    ticks = sorted({float(h) for by in drift.values() for h in by})
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("dead reckoning: drift against horizon")
