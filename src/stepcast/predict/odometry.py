@@ -53,12 +53,25 @@ def _windows(
     return out
 
 
+#: A window's command region: the component of its mean |g| that is more than twice each other
+#: (sagittal: straight), else mixed.
+REGIONS = ("straight", "lateral", "turning", "mixed")
+
+
+def command_region(g: NDArray[np.float64]) -> str:
+    """The region of a window's commands (n, 3): ``REGIONS``."""
+    mean = np.abs(g).mean(axis=0)
+    first = int(np.argmax(mean))
+    others = np.delete(mean, first)
+    return REGIONS[first] if mean[first] > 2 * others.max() else "mixed"
+
+
 def drift(
     steps: pd.DataFrame,
     footsteps: dict[str, tuple[NDArray[np.float64], str]],
     horizons: Sequence[float] = HORIZONS,
     allowed: NDArray[np.int64] | None = None,
-) -> dict[str, dict[str, dict[str, float]]]:
+) -> dict[str, dict[str, dict[str, object]]]:
     """Drift of each predictor's chained footsteps, per horizon.
 
     Args:
@@ -67,9 +80,10 @@ def drift(
         allowed: per row, a group label (a cross-validation fold); a window must stay within one.
 
     Returns:
-        ``{name: {horizon: {"windows", "position_mean_cm", "yaw_mean_deg"}}}`` (horizon as text).
+        ``{name: {horizon: {"windows", "position_mean_cm", "yaw_mean_deg", "regions": {region:
+        {"windows", "position_mean_cm", "yaw_mean_deg"}}}}}`` (horizon as text; ``REGIONS``).
     """
-    errors: dict[str, dict[float, list[tuple[float, float]]]] = {
+    errors: dict[str, dict[float, list[tuple[float, float, str]]]] = {
         name: {h: [] for h in horizons} for name in footsteps
     }
     has_previous = np.isfinite(footprint_targets(steps)).all(axis=1)
@@ -80,10 +94,12 @@ def drift(
         t = s["time"].to_numpy(dtype=float)
         landing = s[["swing_foot_x", "swing_foot_y", "swing_foot_yaw"]].to_numpy(dtype=float)
         support = s[["support_foot_x", "support_foot_y", "support_foot_yaw"]].to_numpy(dtype=float)
+        g = s[list(COMMAND_FIELDS)].to_numpy(dtype=float)
         for horizon in horizons:
             for start, end in _windows(t, has_previous[rows], horizon):
                 if len(set(group[rows[start : end + 1]])) != 1:
                     continue
+                region = command_region(g[start : end + 1])
                 for name, (p, target) in footsteps.items():
                     first = support[start] if target == "paper" else landing[start - 1]
                     pose = chain(first, p[rows[start : end + 1]])[-1]
@@ -91,18 +107,26 @@ def drift(
                         (
                             float(np.hypot(*(pose[:2] - landing[end, :2]))),
                             float(abs(wrap_angle(pose[2] - landing[end, 2]))),
+                            region,
                         )
                     )
     return {
         name: {
             f"{h:g}": {
-                "windows": len(v),
-                "position_mean_cm": float(100 * np.mean([e[0] for e in v])) if v else np.nan,
-                "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else np.nan,
+                **_mean(v),
+                "regions": {r: _mean([e for e in v if e[2] == r]) for r in REGIONS},
             }
             for h, v in by_horizon.items()
         }
         for name, by_horizon in errors.items()
+    }
+
+
+def _mean(v: list[tuple[float, float, str]]) -> dict[str, float]:
+    return {
+        "windows": len(v),
+        "position_mean_cm": float(100 * np.mean([e[0] for e in v])) if v else np.nan,
+        "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else np.nan,
     }
 
 

@@ -19,11 +19,20 @@ from stepcast.predict.base import Predictor, footstep_errors, leg_indices
 from stepcast.predict.baselines import CommandedPredictor, ScaledCommandPredictor
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.predict.linear import LearnedPredictor
+from stepcast.predict.models import TermPredictor
 from stepcast.step_transform import step_transform
 
 Q_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw")
 REQUIRED_COLUMNS = ("robot", "session", "time", "leg", *COMMAND_FIELDS, *Q_COLUMNS)
 PREDICTORS = ("kinematic", "commanded", "scaled command", "learned")
+#: The paper table's rows again, with the calibrated kinematic baseline and the richer models.
+BASELINE_PREDICTORS = (
+    "kinematic",
+    "calibrated kinematic",
+    "learned",
+    "linear (3 leg angles)",
+    "hybrid",
+)
 FOLDS = 4  # the paper's k
 
 Errors = tuple[NDArray[np.float64], NDArray[np.float64]]  # position [m], yaw [rad] per step
@@ -78,6 +87,10 @@ def make_predictors(
         "commanded": lambda: CommandedPredictor(gait),
         "scaled command": lambda: ScaledCommandPredictor().fit(g, leg, q),
         "learned": lambda: LearnedPredictor(gait).fit(g, leg, q),
+        # the family of ``models``, on the paper's target, for the tables with baselines
+        "calibrated kinematic": lambda: TermPredictor("calibrated", "paper", gait).fit(g, leg, q),
+        "linear (3 leg angles)": lambda: TermPredictor("linear", "paper", gait).fit(g, leg, q),
+        "hybrid": lambda: TermPredictor("hybrid", "paper", gait).fit(g, leg, q),
     }
     return {name: makers[name]() for name in names}
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
-from stepcast.predict.validation import PREDICTORS, step_arrays
+from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS, step_arrays
 from stepcast.report.planning import TARGET_DISTANCE
 
 if TYPE_CHECKING:
@@ -23,6 +23,10 @@ FIGURES = (
     ("error_vs_training_size.png", "Learned error against training-set size"),
     ("error_vs_step_size.png", "Mean error against step size"),
     ("planning.png", "Footstep planning: final foot position error of every target, per method"),
+    (
+        "dead_reckoning.png",
+        "Dead reckoning: drift against horizon per robot and model (time-block cross-validated)",
+    ),
 )
 STYLE = (
     "body{font-family:sans-serif;max-width:70em;margin:auto}table{border-collapse:collapse}"
@@ -35,6 +39,7 @@ def write_figures(folder: Path, results: Results) -> None:
     import matplotlib.pyplot as plt
 
     from stepcast.report.figures import (
+        plot_drift,
         plot_error_vs_step_size,
         plot_fitted_line,
         plot_learning_curve,
@@ -67,6 +72,12 @@ def write_figures(folder: Path, results: Results) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     plot_planning(results.planning.rows, axes)
     save_figure(fig, folder / "planning.png")
+    robots = sorted(ex.dead_reckoning)
+    fig, axes = plt.subplots(1, max(1, len(robots)), figsize=(6 * max(1, len(robots)), 4))
+    for ax, robot in zip(np.atleast_1d(axes), robots, strict=False):
+        plot_drift(ex.dead_reckoning[robot], ax)
+        ax.set_title(f"{robot}: dead-reckoning drift")
+    save_figure(fig, folder / "dead_reckoning.png")
 
 
 def write_report(folder: Path, results: Results) -> None:
@@ -82,7 +93,9 @@ def report_markdown(results: Results) -> str:
         _introduction(results),
         _prediction(m),
         _exhaustion(m),
+        _baselines(m),
         _drift(m),
+        _dead_reckoning(m),
         _step_size(m),
         _planning(results),
         _detection(m),
@@ -209,6 +222,8 @@ def _drift(m: dict) -> list[str]:
 
 def _step_size(m: dict) -> list[str]:
     share = m["step_size"]
+    paper = share["paper_sense_mean_cm"]
+    errors = {r: m["table"][0][r]["position_mean_cm"] for r in PREDICTORS} if m["table"] else {}
     return [
         "",
         "## Step size",
@@ -217,7 +232,103 @@ def _step_size(m: dict) -> list[str]:
         "Mean error as a share of it: "
         + ", ".join(f"{n} {100 * share[f'{n}_error_share']:.0f} %" for n in PREDICTORS)
         + ".",
+        "",
+        f"In the paper's sense, |p| from the support foot to the landing foot: {paper:.1f} cm "
+        f"(the paper's robots {share['paper_mean_cm']:g} cm); the zero step alone (the "
+        f"kinematic footstep at g = 0, the stance width) is {share['zero_step_cm']:.1f} cm "
+        f"(the paper's {share['paper_zero_step_cm']:g} cm). The full set's cross-validated "
+        "errors as a share of |p|: "
+        + ", ".join(f"{n} {100 * e / paper:.1f} %" for n, e in errors.items())
+        + ".",
     ]
+
+
+def _baselines(m: dict) -> list[str]:
+    rows = m.get("baseline_table") or []
+    if not rows:
+        return []
+    names = list(BASELINE_PREDICTORS)
+    lines = [
+        "",
+        "## The paper's table with a calibrated kinematic model",
+        "",
+        "The same folds; *calibrated kinematic* is the kinematic model plus a constant offset per "
+        "axis fitted on the training folds, the strongest simple baseline; *linear* uses all three "
+        "leg angles per axis, *hybrid* the kinematic prediction plus a linear correction.",
+        "",
+        "| data | folds | " + " | ".join(names) + " | best learned beats calibrated? |",
+        "|---|---|" + "---|" * len(names) + "---|",
+    ]
+    learned = ("learned", "linear (3 leg angles)", "hybrid")
+    for row in rows:
+        best = min(learned, key=lambda n: row[n]["position_mean_cm"])
+        margin = row["calibrated kinematic"]["position_mean_cm"] - row[best]["position_mean_cm"]
+        verdict = (
+            f"yes ({best}, by {margin:.2f} cm)"
+            if margin > 0
+            else f"**no** ({best}, {margin:.2f} cm)"
+        )
+        lines.append(
+            f"| {row['data']} | {row['folds']} | "
+            + " | ".join(f"{row[n]['position_mean_cm']:.2f}" for n in names)
+            + f" | {verdict} |"
+        )
+    return [*lines, "", "Mean position error [cm] per step."]
+
+
+def _dead_reckoning(m: dict) -> list[str]:
+    dr = m.get("dead_reckoning") or {}
+    lines = [
+        "",
+        "## Dead reckoning: drift against horizon (time-block cross-validated)",
+        "",
+        "Each model is fitted on three contiguous quarters of a robot's session and chained on the "
+        "fourth; *paper* models chain p = T(q) from the support foot, *footprint* models chain the "
+        "landing foot's pose from where the other foot landed. Position [cm] / heading [deg] "
+        "after each horizon; the ratio to the kinematic model in brackets.",
+    ]
+    for robot, models in dr.items():
+        base = models["kinematic/paper"]
+        horizons = list(base)
+        lines += [
+            "",
+            f"**{robot}**",
+            "",
+            "| model/target | " + " | ".join(f"{h} s" for h in horizons) + " |",
+            "|---|" + "---|" * len(horizons),
+        ]
+        for name, by in models.items():
+            cells = []
+            for h in horizons:
+                r, k = by[h], base[h]
+                cells.append(
+                    f"{r['position_mean_cm']:.1f} / {r['yaw_mean_deg']:.1f} "
+                    f"({r['position_mean_cm'] / k['position_mean_cm']:.2f}, "
+                    f"{r['yaw_mean_deg'] / k['yaw_mean_deg']:.2f})"
+                    if r["windows"]
+                    else "-"
+                )
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines += [
+            "",
+            "Drift after 5 s per command region (cm / deg, windows):",
+            "",
+            "| model/target | straight | lateral | turning | mixed |",
+            "|---|---|---|---|---|",
+        ]
+        for name, by in models.items():
+            regions = by["5"]["regions"]
+            lines.append(
+                f"| {name} | "
+                + " | ".join(
+                    f"{v['position_mean_cm']:.1f} / {v['yaw_mean_deg']:.1f} ({v['windows']})"
+                    if v["windows"]
+                    else "-"
+                    for v in regions.values()
+                )
+                + " |"
+            )
+    return lines
 
 
 def _planning(results: Results) -> list[str]:

@@ -24,8 +24,10 @@ from stepcast.predict.base import (
 )
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.predict.linear import LearnedPredictor
+from stepcast.predict.odometry import HORIZONS, cross_validated_drift
 from stepcast.predict.validation import (
     FOLDS,
+    PREDICTORS,
     cross_validate,
     evaluate,
     folds,
@@ -46,19 +48,21 @@ def paper_table(
     rng: np.random.Generator,
     transfer_steps: int = 500,
     k: int = FOLDS,
+    names: tuple[str, ...] = PREDICTORS,
 ) -> list[dict[str, object]]:
-    """Rows of the paper's table: full set, each robot alone (both fold schemes), and transfer."""
+    """Rows of the paper's table: full set, each robot alone (both fold schemes), and transfer,
+    for the ``names`` of ``validation.make_predictors``."""
     robots = sorted(steps["robot"].unique())
     gait = _common_gait(gaits, robots)
     rows = []
     for scheme in ("random", "blocks"):
-        result = cross_validate(steps, gait, k, scheme, rng)
+        result = cross_validate(steps, gait, k, scheme, rng, names)
         rows.append(
             {"data": "full set", "folds": scheme, **{n: summary(e) for n, e in result.items()}}
         )
         for robot in robots:
             alone = steps[steps["robot"] == robot]
-            result = cross_validate(alone, gaits[robot], k, scheme, rng)
+            result = cross_validate(alone, gaits[robot], k, scheme, rng, names)
             rows.append(
                 {"data": robot, "folds": scheme, **{n: summary(e) for n, e in result.items()}}
             )
@@ -68,7 +72,9 @@ def paper_table(
             continue
         pick = rng.choice(len(others), size=min(transfer_steps, len(others)), replace=False)
         train = others.iloc[np.sort(pick)]
-        result = evaluate(make_predictors(train, gaits[robot]), steps[steps["robot"] == robot])
+        result = evaluate(
+            make_predictors(train, gaits[robot], names), steps[steps["robot"] == robot]
+        )
         rows.append(
             {
                 "data": f"{robot} (trained on {len(train)} steps of the other robot)",
@@ -241,4 +247,44 @@ def drift(
             "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else float("nan"),
         }
         for name, v in out.items()
+    }
+
+
+#: The models whose dead reckoning the report compares, each on the target it chains best.
+DEAD_RECKONING_MODELS = (
+    ("kinematic", "paper"),
+    ("calibrated", "paper"),
+    ("scaled", "footprint"),
+    ("lines", "paper"),
+    ("linear", "footprint"),
+    ("hybrid", "footprint"),
+)
+
+
+def dead_reckoning(
+    steps: pd.DataFrame, gaits: dict[str, GaitConfig]
+) -> dict[str, dict[str, dict[str, dict[str, object]]]]:
+    """Per robot, each model's drift over ``odometry.HORIZONS`` (and per command region) with
+    time-block cross-validation (``odometry.cross_validated_drift``)."""
+    return {
+        robot: cross_validated_drift(
+            steps[steps["robot"] == robot].reset_index(drop=True),
+            gaits[robot],
+            DEAD_RECKONING_MODELS,
+            HORIZONS,
+        )
+        for robot in sorted(steps["robot"].unique())
+    }
+
+
+def paper_step_sizes(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, float]:
+    """Step size in the paper's sense, |p| from support to landing foot [cm], and the zero step
+    (the kinematic footstep at g = 0, the stance width) beside the paper's 12 cm."""
+    *_, p = step_arrays(steps)
+    zero = KinematicPredictor(gait).footsteps(np.zeros((1, 3)), np.array([0]))[0]
+    return {
+        "paper_sense_mean_cm": float(100 * np.hypot(p[:, 0], p[:, 1]).mean()),
+        "zero_step_cm": float(100 * np.hypot(zero[0], zero[1])),
+        "paper_zero_step_cm": 12.0,
+        "paper_mean_cm": 14.4,
     }

@@ -8,6 +8,7 @@ build; the report lists the time of each stage. Schema of ``metrics.json``: ``do
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable
@@ -25,11 +26,20 @@ from stepcast.pool import worker_pool
 from stepcast.predict.base import Predictor
 from stepcast.predict.fit import FittedModel, fit_predictor
 from stepcast.predict.kinematic import KinematicPredictor
-from stepcast.predict.validation import PREDICTORS, Errors, evaluate, make_predictors, usable_steps
+from stepcast.predict.validation import (
+    BASELINE_PREDICTORS,
+    PREDICTORS,
+    Errors,
+    evaluate,
+    make_predictors,
+    usable_steps,
+)
 from stepcast.report.experiments import (
+    dead_reckoning,
     drift,
     learning_curve,
     model_comparison,
+    paper_step_sizes,
     paper_table,
     residual_correlations,
     step_sizes,
@@ -79,6 +89,10 @@ class Experiments:
     sizes: NDArray[np.float64]  # per step [m], for the figures
     errors: dict[str, Errors]  # per step, of predictors fitted on all the steps
     predictors: dict[str, Predictor]  # those predictors
+    #: the paper table's rows with the calibrated kinematic baseline and the richer models
+    baseline_table: list[dict[str, object]] = dataclasses.field(default_factory=list)
+    #: per robot, model/target, horizon: cross-validated drift (``experiments.dead_reckoning``)
+    dead_reckoning: dict[str, dict] = dataclasses.field(default_factory=dict)
 
     def metrics(self) -> dict[str, object]:
         return {
@@ -88,6 +102,8 @@ class Experiments:
             "learning_curve": self.learning_curve,
             "drift_5s": self.drift_5s,
             "step_size": self.step_size,
+            "baseline_table": self.baseline_table,
+            "dead_reckoning": self.dead_reckoning,
         }
 
 
@@ -161,7 +177,13 @@ def run_experiments(
     sizes = step_sizes(steps, pooled_gait)
     predictors = make_predictors(steps, pooled_gait)
     errs = evaluate(predictors, steps)
+    same_folds = copy.deepcopy(rng)  # the baseline table's random folds are the paper table's
     table = paper_table(steps, gaits, rng, config.transfer_steps) if same_config else []
+    baselines = (
+        paper_table(steps, gaits, same_folds, config.transfer_steps, names=BASELINE_PREDICTORS)
+        if same_config
+        else []
+    )
     correlations = residual_correlations(steps, pooled_gait)
     models = model_comparison(steps, pooled_gait, rng)
     curve = learning_curve(steps, pooled_gait, list(config.learning_sizes), rng)
@@ -172,6 +194,7 @@ def run_experiments(
         learning_curve=curve,
         drift_5s=drift(steps, predictors),
         step_size={
+            **paper_step_sizes(steps, pooled_gait),
             "mean_cm": float(100 * sizes.mean()),
             **{
                 f"{name}_error_share": float(errs[name][0].mean() / sizes.mean())
@@ -181,6 +204,8 @@ def run_experiments(
         sizes=sizes,
         errors=errs,
         predictors=predictors,
+        baseline_table=baselines,
+        dead_reckoning=dead_reckoning(steps, gaits),
     )
 
 
