@@ -168,3 +168,21 @@ def test_fit_cli_bad_tables(tmp_path, capsys, rng):
     assert main(["fit", str(few), "--out", str(tmp_path / "m.json")]) == 2
     assert "too few" in capsys.readouterr().err
     assert not (tmp_path / "m.json").exists()
+
+
+def test_held_out_residual_correlations_come_from_the_other_blocks(rng):
+    steps = synthetic_steps(rng)
+    table = residual_correlations(steps, GaitConfig(), held_out=True)
+    # held out, the residuals are no longer exactly orthogonal to the fitted angle
+    assert 1e-6 < abs(table["sagittal"]["pitch"]) < 0.3
+    # the sagittal residuals, each block's from a line fitted on the other three, by hand
+    g, leg, q, _ = step_arrays(steps)
+    X = leg_angle_features(g, leg, GaitConfig())
+    y = unmirror(q, leg)[:, 0]
+    A = np.column_stack([X[:, 1], np.ones(len(X))])
+    residual = np.empty(len(y))
+    for test in folds(steps, 4, "blocks", rng):
+        train = np.setdiff1d(np.arange(len(y)), test)
+        residual[test] = y[test] - A[test] @ np.linalg.lstsq(A[train], y[train], rcond=None)[0]
+    expected = np.corrcoef(residual, X[:, 2])[0, 1]
+    assert table["sagittal"]["yaw"] == pytest.approx(expected, abs=1e-9)

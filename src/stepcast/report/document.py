@@ -169,14 +169,23 @@ def _exhaustion(m: dict) -> list[str]:
         "",
         "## Does the linear model exhaust the data?",
         "",
-        "Residuals of the linear model against the stepping leg's angles (Pearson r, paper Table 1):",
+        "Residuals of the linear model against the stepping leg's angles (Pearson r, paper "
+        "Table 1): fitted on all the steps, and held out (each step's residual from the model "
+        "fitted on the other three blocks of time). The paper's own values are not reproduced "
+        "here.",
         "",
-        "| residual | roll | pitch | yaw |",
-        "|---|---|---|---|",
+        "| residual | roll | pitch | yaw | held out: roll | pitch | yaw |",
+        "|---|---|---|---|---|---|---|",
     ]
+    held = m.get("correlations_held_out") or {}
     for axis, row in m["correlations"].items():
+        out = held.get(axis, {})
         lines.append(
-            f"| {axis} | " + " | ".join(f"{row[a]:+.2f}" for a in ("roll", "pitch", "yaw")) + " |"
+            f"| {axis} | "
+            + " | ".join(f"{row[a]:+.2f}" for a in ("roll", "pitch", "yaw"))
+            + " | "
+            + " | ".join(f"{out[a]:+.2f}" if a in out else "-" for a in ("roll", "pitch", "yaw"))
+            + " |"
         )
     lines += ["", "Other models, same folds (contiguous time):", "", "| model | error |"]
     lines += ["|---|---|"] + [f"| {name} | {_cell(s)} |" for name, s in m["models"].items()]

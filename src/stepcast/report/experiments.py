@@ -92,13 +92,24 @@ def _common_gait(gaits: dict[str, GaitConfig], robots: list[str]) -> GaitConfig:
     return configs.pop()
 
 
-def residual_correlations(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, dict[str, float]]:
-    """Paper Table 1: Pearson r between the linear model's residuals (per axis, fitted on all the
-    steps) and the stepping leg's roll, pitch and yaw at the exchange (mirrored to left steps)."""
+def residual_correlations(
+    steps: pd.DataFrame, gait: GaitConfig, held_out: bool = False, k: int = FOLDS
+) -> dict[str, dict[str, float]]:
+    """Paper Table 1: Pearson r between the linear model's residuals (per axis) and the stepping
+    leg's roll, pitch and yaw at the exchange (mirrored to left steps). The model is fitted on all
+    the steps, or with ``held_out`` each step's residual comes from the model fitted on the other
+    k - 1 contiguous time blocks (what the model would miss on new data)."""
     g, leg, q, _ = step_arrays(steps)
-    learned = LearnedPredictor(gait).fit(g, leg, q)
     X = leg_angle_features(g, leg, gait)
-    residual = unmirror(q, leg) - learned.model.predict(X)
+    if held_out:
+        predicted = np.empty_like(q)
+        for test in folds(steps, k, "blocks", np.random.default_rng(0)):  # blocks draw nothing
+            train = np.setdiff1d(np.arange(len(steps)), test)
+            fold = LearnedPredictor(gait).fit(g[train], leg[train], q[train])
+            predicted[test] = fold.model.predict(X[test])
+    else:
+        predicted = LearnedPredictor(gait).fit(g, leg, q).model.predict(X)
+    residual = unmirror(q, leg) - predicted
     residual[:, 2] = wrap_angle(residual[:, 2])
     return {
         axis: {

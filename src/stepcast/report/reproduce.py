@@ -91,6 +91,8 @@ class Experiments:
     predictors: dict[str, Predictor]  # those predictors
     #: the paper table's rows with the calibrated kinematic baseline and the richer models
     baseline_table: list[dict[str, object]] = dataclasses.field(default_factory=list)
+    #: paper Table 1 from residuals of models fitted on the other time blocks
+    correlations_held_out: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
     #: per robot, model/target, horizon: cross-validated drift (``experiments.dead_reckoning``)
     dead_reckoning: dict[str, dict] = dataclasses.field(default_factory=dict)
 
@@ -102,6 +104,7 @@ class Experiments:
             "learning_curve": self.learning_curve,
             "drift_5s": self.drift_5s,
             "step_size": self.step_size,
+            "correlations_held_out": self.correlations_held_out,
             "baseline_table": self.baseline_table,
             "dead_reckoning": self.dead_reckoning,
         }
@@ -205,6 +208,11 @@ def run_experiments(
         errors=errs,
         predictors=predictors,
         baseline_table=baselines,
+        correlations_held_out=residual_correlations(
+            steps.sort_values(["robot", "session", "time"], kind="stable").reset_index(drop=True),
+            pooled_gait,
+            held_out=True,
+        ),
         dead_reckoning=dead_reckoning(steps, gaits),
     )
 
