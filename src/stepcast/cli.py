@@ -696,8 +696,9 @@ def _odometry(args: argparse.Namespace) -> int:
                 "kinematic": (kinematic.footsteps(g, leg), "paper"),
             }
             result["drift"] = drift(s, footsteps, horizons)
-            fig, ax = plt.subplots(figsize=(6, 4))
-            plot_drift(result["drift"], ax)
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+            for ax, quantity in zip(axes, ("position", "heading"), strict=True):
+                plot_drift(result["drift"], ax, quantity)
             save_figure(fig, tmp / "drift.png")
         write_table(poses, tmp / "odometry.parquet")
         write_json(tmp / "odometry.json", result)

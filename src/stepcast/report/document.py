@@ -73,10 +73,14 @@ def write_figures(folder: Path, results: Results) -> None:
     plot_planning(results.planning.rows, axes)
     save_figure(fig, folder / "planning.png")
     robots = sorted(ex.dead_reckoning)
-    fig, axes = plt.subplots(1, max(1, len(robots)), figsize=(6 * max(1, len(robots)), 4))
-    for ax, robot in zip(np.atleast_1d(axes), robots, strict=False):
-        plot_drift(ex.dead_reckoning[robot], ax)
-        ax.set_title(f"{robot}: dead-reckoning drift")
+    columns = max(1, len(robots))
+    fig, axes = plt.subplots(
+        2, columns, figsize=(6 * columns, 8), squeeze=False, layout="constrained"
+    )
+    for column, robot in enumerate(robots):
+        for row, quantity in enumerate(("position", "heading")):
+            plot_drift(ex.dead_reckoning[robot], axes[row, column], quantity)
+            axes[row, column].set_title(f"{robot}: {quantity} drift")
     save_figure(fig, folder / "dead_reckoning.png")
 
 

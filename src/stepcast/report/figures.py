@@ -193,18 +193,26 @@ def plot_walk(walk: Walk, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_drift(drift: dict[str, dict[str, dict[str, float]]], ax) -> None:
-    """Dead-reckoning drift [cm] against horizon [s], one line per predictor
-    (``predict.odometry.drift``'s result)."""
+def plot_drift(
+    drift: dict[str, dict[str, dict[str, float]]], ax, quantity: str = "position"
+) -> None:
+    """Dead-reckoning drift against horizon [s], one line per predictor
+    (``predict.odometry.drift``'s result): ``position`` [cm] or ``heading`` [deg]."""
+    key, label = (
+        ("position_mean_cm", "position drift [cm]")
+        if quantity == "position"
+        else ("yaw_mean_deg", "heading drift [deg]")
+    )
     for name, by_horizon in drift.items():
         horizons = [float(h) for h in by_horizon if by_horizon[h]["windows"]]
-        values = [by_horizon[f"{h:g}"]["position_mean_cm"] for h in horizons]
+        values = [by_horizon[f"{h:g}"][key] for h in horizons]
         ax.plot(horizons, values, marker="o", label=name)
     ax.set_xlabel("horizon [s]")
-    ax.set_ylabel("position drift [cm]")
+    ax.set_ylabel(label)
     ax.set_xscale("log")
-    ticks = sorted({float(h) for by in drift.values() for h in by})
+    ax.minorticks_off()
+    ticks = sorted({float(h) for by in drift.values() for h in by if by[h]["windows"]})
     ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("dead reckoning: drift against horizon")
+    ax.set_title(f"dead reckoning: {quantity} drift against horizon")
