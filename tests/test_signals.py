@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -84,7 +85,8 @@ def test_signals_during_reproduce_quick(tmp_path):
         (["reproduce", "--quick"], tmp_path / f"try{i}" / "results", float(d), SIGNALS[i % 2])
         for i, d in enumerate(delays)
     ]
-    results = [_try(*t) for t in tries]  # one at a time (see the note on concurrent runs)
+    with ThreadPoolExecutor(2) as threads:  # two at a time: a loaded machine, as users have
+        results = list(threads.map(lambda t: _try(*t), tries))
     for (_, out, _, signum), result in zip(tries, results, strict=True):
         _check(result, out, signum, "report.html")
 
