@@ -127,6 +127,11 @@ def test_fit_and_predict_cli_with_a_model_and_target(steps, tmp_path, capsys):
     out.write_text(json.dumps(doc))
     assert main(["predict", "--model", str(out), "--command", "0,0,0", "--leg", "left"]) == 2
     assert "hybrid model has terms" in capsys.readouterr().err
+    doc["axes"]["yaw"]["terms"].pop("g_turn")
+    doc["configuration"]["c"] = [1.0, 2.0, 3.0]  # not its gait's gains
+    out.write_text(json.dumps(doc))
+    assert main(["predict", "--model", str(out), "--command", "0,0,0", "--leg", "left"]) == 2
+    assert "disagrees with its gait" in capsys.readouterr().err
     assert main(["fit", str(table), "--model", "elbow", "--out", str(tmp_path / "x.json")]) == 2
     assert not (tmp_path / "x.json").exists()
 

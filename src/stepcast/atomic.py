@@ -257,10 +257,14 @@ def write_table(frame, path: Path) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(frame, preserve_index=False)
-    table = table.replace_schema_metadata(
-        {**(table.schema.metadata or {}), b"stepcast": SIGNATURE.encode()}
-    )
+    table = signed_table(pa.Table.from_pandas(frame, preserve_index=False))
     with atomic_file(Path(path)) as tmp:
         pq.write_table(table, tmp)
     return Path(path)
+
+
+def signed_table(table):
+    """An Arrow table whose schema metadata says stepcast wrote it (``written_by_stepcast``)."""
+    return table.replace_schema_metadata(
+        {**(table.schema.metadata or {}), b"stepcast": SIGNATURE.encode()}
+    )

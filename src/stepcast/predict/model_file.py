@@ -64,6 +64,29 @@ def _number(value: object, where: str, low: float, high: float) -> float:
     return float(value)
 
 
+def _configured_gait(doc: dict, name: str) -> GaitConfig:
+    """The model file's gait configuration, and its c consistent with the gait's gains."""
+    configuration = doc.get("configuration")
+    if not isinstance(configuration, dict) or not isinstance(configuration.get("gait"), dict):
+        raise ModelFileError(f"{name}: 'configuration' must hold the gait configuration 'gait'")
+    try:
+        gait = GaitConfig.from_dict(configuration["gait"])
+    except (TypeError, StepcastError) as exc:
+        raise ModelFileError(f"{name}: configuration.gait: {exc}") from None
+    c = configuration.get("c")
+    if c is not None and (
+        not isinstance(c, list)
+        or len(c) != 3
+        or not np.allclose(
+            np.asarray(c, dtype=object).astype(float), gait.gains, rtol=0, atol=1e-12
+        )
+    ):
+        raise ModelFileError(
+            f"{name}: configuration.c = {c!r} disagrees with its gait's gains {gait.gains.tolist()}"
+        )
+    return gait
+
+
 def _validate(doc: object, path: Path) -> tuple[GaitConfig, LinearFootstepModel, int]:
     """The model file's content checked against its schema (``docs/files.md``)."""
     name = f"model file {str(path)!r}"
@@ -92,24 +115,7 @@ def _validate(doc: object, path: Path) -> tuple[GaitConfig, LinearFootstepModel,
     model.coef_ = np.array(columns["coef"])
     model.intercept_ = np.array(columns["intercept"])
     model.residual_std_ = np.array(columns["residual_std"])
-    configuration = doc.get("configuration")
-    if not isinstance(configuration, dict) or not isinstance(configuration.get("gait"), dict):
-        raise ModelFileError(f"{name}: 'configuration' must hold the gait configuration 'gait'")
-    try:
-        gait = GaitConfig.from_dict(configuration["gait"])
-    except (TypeError, StepcastError) as exc:
-        raise ModelFileError(f"{name}: configuration.gait: {exc}") from None
-    c = configuration.get("c")
-    if c is not None and (
-        not isinstance(c, list)
-        or len(c) != 3
-        or not np.allclose(
-            np.asarray(c, dtype=object).astype(float), gait.gains, rtol=0, atol=1e-12
-        )
-    ):
-        raise ModelFileError(
-            f"{name}: configuration.c = {c!r} disagrees with its gait's gains {gait.gains.tolist()}"
-        )
+    gait = _configured_gait(doc, name)
     provenance = doc.get("provenance", {})
     if not isinstance(provenance, dict):
         raise ModelFileError(f"{name}: 'provenance' must be a table")
@@ -157,19 +163,16 @@ def _validate_term_model(doc: dict, path: Path) -> TermPredictor:
             f"{name}: model must be one of {', '.join(MODELS)} and target one of "
             f"{', '.join(TARGETS)}"
         )
-    configuration = doc.get("configuration")
-    if not isinstance(configuration, dict) or not isinstance(configuration.get("gait"), dict):
-        raise ModelFileError(f"{name}: 'configuration' must hold the gait configuration 'gait'")
+    gait = _configured_gait(doc, name)
     try:
-        gait = GaitConfig.from_dict(configuration["gait"])
-        dims = configuration.get("dimensions")
+        dims = doc["configuration"].get("dimensions")
         dimensions = (
             RobotDimensions(**{k: tuple(v) if isinstance(v, list) else v for k, v in dims.items()})
             if isinstance(dims, dict)
             else NOMINAL
         )
     except (TypeError, StepcastError) as exc:
-        raise ModelFileError(f"{name}: configuration: {exc}") from None
+        raise ModelFileError(f"{name}: configuration.dimensions: {exc}") from None
     predictor = TermPredictor(doc["model"], doc["target"], gait, dimensions)
     axes = doc.get("axes")
     if not isinstance(axes, dict) or sorted(axes) != sorted(AXES):

@@ -25,7 +25,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from stepcast.atomic import SIGNATURE, atomic_directory, write_json, write_table
+from stepcast.atomic import atomic_directory, signed_table, write_json, write_table
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
 from stepcast.gait.cpg import LEGS
@@ -153,9 +153,7 @@ class _TableStream:
     def add(self, frame: pd.DataFrame) -> None:
         table = pa.Table.from_pandas(frame, preserve_index=False)
         if self.writer is None:
-            table = table.replace_schema_metadata(
-                {**(table.schema.metadata or {}), b"stepcast": SIGNATURE.encode()}
-            )
+            table = signed_table(table)
             self.writer = pq.ParquetWriter(self.path, table.schema)
         self.writer.write_table(table.cast(self.writer.schema))
 
