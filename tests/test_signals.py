@@ -23,6 +23,16 @@ EXIT_DEADLINE = 10.0  # [s] from the signal to the process's exit
 WORKERS_GONE = 2.0  # [s] from the process's exit until none of its workers is left
 
 
+@pytest.fixture(autouse=True)
+def interrupts_not_ignored():
+    """The jobs start as from an interactive shell, where Ctrl-C is not ignored: a test runner
+    started in the background (``cmd &`` without job control, nohup) ignores SIGINT, and its
+    children inherit that, so that stepcast rightly ignores SIGINT too and runs to the end."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _processes_with(text: str) -> list[int]:
     found = []
     for pid in os.listdir("/proc"):

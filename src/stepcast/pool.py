@@ -43,21 +43,25 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     at once, queued work is cancelled and the parent waits at most ``KILL_WAIT`` for them.
     """
     workers = max(1, workers)
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+    pool = None
     try:
-        pool = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=multiprocessing.get_context("fork"),
-            initializer=_worker_start,
-        )
-        started = [pool.submit(_ready) for _ in range(workers)]  # forks every worker now
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-    try:
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+        try:
+            pool = ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=multiprocessing.get_context("fork"),
+                initializer=_worker_start,
+            )
+            started = [pool.submit(_ready) for _ in range(workers)]  # forks every worker now
+        finally:
+            # an interrupt held meanwhile is raised here: within this ``try``, which kills the
+            # workers already forked (outside it, they were left behind, waiting for work)
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         results(started)
         yield pool
     except BaseException:
-        _kill(pool)
+        if pool is not None:
+            _kill(pool)
         raise
     pool.shutdown(wait=True)
 
