@@ -15,12 +15,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from stepcast import interrupts
 from stepcast.errors import OutputError
 
 MARKER = ".stepcast-output.json"
@@ -62,7 +62,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
         yield tmp
         marker = {"written_by": "stepcast", "files": _manifest(tmp)}
         (tmp / MARKER).write_text(json.dumps(marker, indent=1) + "\n", encoding="utf-8")
-        with _signals_held():  # the swap happens whole: an interrupt waits for it
+        with interrupts.held():  # the swap happens whole: an interrupt waits for it
             if target.exists():
                 _check_replaceable_directory(target)  # again: it may have changed meanwhile
                 old = target.with_name(f".{target.name}.old-{os.getpid()}.tmp")
@@ -72,7 +72,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
             else:
                 tmp.rename(target)
     except BaseException:
-        with _signals_held():
+        with interrupts.held():
             shutil.rmtree(tmp, ignore_errors=True)
         raise
 
@@ -106,21 +106,9 @@ def atomic_file(target: Path, mode: str = "wb") -> Iterator[Path]:
         yield tmp
         os.replace(tmp, target)
     except BaseException:
-        with _signals_held():
+        with interrupts.held():
             tmp.unlink(missing_ok=True)
         raise
-
-
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """Hold interrupts while cleaning up, so that a second Ctrl-C cannot leave half a cleanup;
-    they are delivered when the block ends."""
-    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _umask() -> int:

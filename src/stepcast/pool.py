@@ -1,7 +1,7 @@
 """Worker processes that end when the job ends: on success, on an error, and on Ctrl-C or SIGTERM.
 
-Workers are forked all at once when the pool opens, with interrupts blocked, so that none can be
-hit by Ctrl-C before it has set itself to ignore SIGINT (the parent decides what an interrupt
+Workers are forked all at once when the pool opens, with interrupts held (``interrupts.held``), so
+that none can be hit by Ctrl-C before it has set itself to ignore SIGINT (the parent decides what an interrupt
 means; a worker interrupted in the middle of a queue operation is how a pool hangs). The parent
 kills them the moment its work fails or is interrupted, so that no worker is left to hold a lock
 or a pipe that the parent would wait on, and none prints anything.
@@ -15,20 +15,21 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
+from stepcast import interrupts
+
 #: How long the parent waits for killed workers to be gone [s].
 KILL_WAIT = 2.0
 #: How often the parent, waiting for results, looks whether a signal has come [s]. A signal the
 #: kernel hands to another of its threads (a library's thread pool) does not wake a blocked wait:
 #: the main thread raises it only when it next runs, so it waits in slices this long.
 POLL = 0.1
-INTERRUPTS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 
 
 def _worker_start() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupts.INTERRUPTS)
 
 
 def _ready() -> None:
@@ -45,25 +46,24 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     workers = max(1, workers)
     pool = None
     try:
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
-        try:
+        # an interrupt held meanwhile takes effect as the block ends: within this ``try``, which
+        # kills the workers already forked (cut short, the pool could lose track of one)
+        with interrupts.held():
             pool = ProcessPoolExecutor(
                 max_workers=workers,
                 mp_context=multiprocessing.get_context("fork"),
                 initializer=_worker_start,
             )
             started = [pool.submit(_ready) for _ in range(workers)]  # forks every worker now
-        finally:
-            # an interrupt held meanwhile is raised here: within this ``try``, which kills the
-            # workers already forked (outside it, they were left behind, waiting for work)
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         results(started)
         yield pool
+        # within the ``try`` too: an interrupt while the workers are told to stop (it waits for
+        # them) would leave them behind
+        pool.shutdown(wait=True)
     except BaseException:
         if pool is not None:
             _kill(pool)
         raise
-    pool.shutdown(wait=True)
 
 
 def results(futures: Sequence[Future]) -> list[object]:
