@@ -250,3 +250,30 @@ def test_one_point_interpolation_is_the_batch_ones_bit_for_bit(model, rng):
         np.testing.assert_array_equal(
             model._interpolate_one(g, leg), model.interpolate(g[None], leg)[0]
         )
+    # and the batch's sums are einsum's over the cell, as the planner's results were made with
+    g, leg = rng.uniform(-0.6, 0.6, (200, 3)), 1
+    found = model.interpolate(g, leg)  # first: it fills the cells it reads
+    u = (g + 1.0) / (GRID[1] - GRID[0])
+    i0 = u.astype(np.int64)
+    f = u - i0
+    cell = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(-1, 3)
+    corners = model.table[leg][tuple((i0[:, None, :] + cell[None]).transpose(2, 0, 1))]
+    w = [np.stack([1.0 - f[:, a], f[:, a]], axis=1) for a in range(3)]
+    expected = np.einsum("mi,mj,mk,mijkc->mc", *w, corners.reshape(-1, 2, 2, 2, 3))
+    expected[:, 2] = (expected[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_array_equal(found, expected)
+
+
+def test_the_error_bound_never_exceeds_the_search(model, rng):
+    """The planner skips the search where ``error_bound`` says nothing usable lies in the box:
+    the bound must be below the error the search finds, and tight enough to skip far goals."""
+    skipped = 0
+    for _ in range(300):
+        leg = int(rng.integers(0, 2))
+        g_now = limit_command(rng.uniform(-0.6, 0.6, 3), 0.6)
+        goal = np.array([*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi)])
+        bound = model.error_bound(goal.tolist(), leg, g_now.tolist())
+        _g, _p, err = model.best_command(goal, leg, g_now)
+        assert bound <= err
+        skipped += bound > 0.06
+    assert skipped > 100

@@ -2,13 +2,15 @@
 
 Poses are (x [m], y [m], yaw [rad]); quaternions are (w, x, y, z). Two forms are kept on purpose:
 array functions that broadcast over any leading shape (``relative_pose``, ``rotate``), and scalar
-functions for one pose (``compose``, ``relative``, ``midpose``), which the planner calls every step
-and which are about ten times faster than numpy on three numbers.
+functions for one pose (``compose``, ``relative``, ``midpose``: any three numbers in, a tuple of
+floats out), which the planner calls every step and which are about ten times faster than numpy on
+three numbers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import overload
 
 import numpy as np
@@ -46,34 +48,33 @@ def relative_pose(
     return out
 
 
-def relative(frame: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
+Pose = tuple[float, float, float]
+
+
+def relative(frame: Sequence[float], pose: Sequence[float]) -> Pose:
     """``pose`` in the frame ``frame``, both one (x, y, yaw) pose: T_frame^-1 T_pose."""
     c, s = math.cos(frame[2]), math.sin(frame[2])
-    dx, dy = pose[0] - frame[0], pose[1] - frame[1]
-    yaw = wrap_angle(float(pose[2] - frame[2]))
-    return np.array([c * dx + s * dy, -s * dx + c * dy, yaw])
+    dx, dy = float(pose[0] - frame[0]), float(pose[1] - frame[1])
+    yaw = (float(pose[2] - frame[2]) + math.pi) % TAU - math.pi  # ``wrap_angle``'s, inline
+    return (c * dx + s * dy, -s * dx + c * dy, yaw)
 
 
-def compose(frame: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
+def compose(frame: Sequence[float], pose: Sequence[float]) -> Pose:
     """``pose`` given in ``frame``, expressed in the frame's parent: T_frame T_pose."""
     c, s = math.cos(frame[2]), math.sin(frame[2])
-    return np.array(
-        [
-            frame[0] + c * pose[0] - s * pose[1],
-            frame[1] + s * pose[0] + c * pose[1],
-            wrap_angle(float(frame[2] + pose[2])),
-        ]
+    return (
+        float(frame[0] + c * pose[0] - s * pose[1]),
+        float(frame[1] + s * pose[0] + c * pose[1]),
+        (float(frame[2] + pose[2]) + math.pi) % TAU - math.pi,  # ``wrap_angle``'s, inline
     )
 
 
-def midpose(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+def midpose(a: Sequence[float], b: Sequence[float]) -> Pose:
     """The pose halfway between two poses: mean position, circular mean heading."""
-    return np.array(
-        [
-            0.5 * (a[0] + b[0]),
-            0.5 * (a[1] + b[1]),
-            math.atan2(math.sin(a[2]) + math.sin(b[2]), math.cos(a[2]) + math.cos(b[2])),
-        ]
+    return (
+        float(0.5 * (a[0] + b[0])),
+        float(0.5 * (a[1] + b[1])),
+        math.atan2(math.sin(a[2]) + math.sin(b[2]), math.cos(a[2]) + math.cos(b[2])),
     )
 
 

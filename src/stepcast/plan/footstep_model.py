@@ -6,6 +6,7 @@ from __future__ import annotations
 import bisect
 import functools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepcast.errors import PlanningError
 from stepcast.gait.control import GaitConfig
 from stepcast.gait.cpg import LEFT, RIGHT
-from stepcast.geometry import relative_pose, wrap_angle
+from stepcast.geometry import TAU, relative_pose, wrap_angle
 from stepcast.predict.base import FOOTPRINT, Predictor, require_target
 
 YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
@@ -40,28 +41,14 @@ class FootstepModel:
         self.gait = gait
         self.command_limit = command_limit
         n = len(GRID)
-        self._grid = np.stack(np.meshgrid(GRID, GRID, GRID, indexing="ij"), axis=-1).reshape(-1, 3)
-        # The predictor is evaluated where the planner reads it, ahead: the commands within the
-        # limit and one interpolation cell beyond, the grid's edges (the farthest footsteps, for
-        # ``reach``) and the axes' ends (``advance``). The rest, NaN, is filled when read
-        # (``_fill``); a footstep is the same number either way (the predictors work row by row).
-        size = np.abs(self._grid)
-        at_one = np.isclose(size, 1.0).sum(axis=1)
-        ahead = (
-            (size.sum(axis=1) <= command_limit + 3 * SPACING + 1e-9)
-            | (at_one >= 2)
-            | ((at_one == 1) & (np.isclose(size, 0.0).sum(axis=1) == 2))
-        )
         #: interpolation needs no unwrapping of yaw along the grid: ``_fill`` keeps the footsteps'
         #: yaw far from the +-pi seam
         self.table = np.full((2, n, n, n, 3), np.nan)
-        for leg in (LEFT, RIGHT):
-            self._fill(leg, np.flatnonzero(ahead))
+        ahead = _ahead(command_limit)
+        self._fill_legs(ahead)
         #: the largest change of each command component from one step to the next
         self.max_change = gait.command_rate_limit / gait.step_frequency
-        self._outside = (
-            np.abs(GRID)[:, None, None] + np.abs(GRID)[None, :, None] + np.abs(GRID)[None, None, :]
-        ) > command_limit + 1e-9
+        self._outside = _outside(command_limit)
         # grid offsets from one step's command to the next that the rate limiter always allows
         # (a table padded by those offsets, with far-away footsteps outside the grid and the limit)
         w = int(self.max_change / SPACING + 1e-9)
@@ -80,7 +67,8 @@ class FootstepModel:
         self.halt = halt
         #: farthest any footstep lands from the support foot [m]: goals beyond need more steps
         #: (over the footsteps evaluated ahead; the farthest lie at the grid's corners)
-        self.reach = float(np.nanmax(np.hypot(self.table[..., 0], self.table[..., 1])))
+        known = self.table.reshape(2, -1, 3)[:, ahead]
+        self.reach = float(np.max(np.hypot(known[..., 0], known[..., 1])))
         # the stance's advance per step at |g| = 1 on each axis, averaged over both legs
         unit = [
             self.table[:, -1, n // 2, n // 2, 0],
@@ -94,20 +82,34 @@ class FootstepModel:
                 np.mean(np.abs(unit[2] - halt[:, 2])),
             ]
         )
+        self.advance_floats: tuple[float, ...] = tuple(self.advance.tolist())
+        #: known grid cells as nested floats, by (leg, i, j, k): the table only ever gains entries
+        self._cells: dict[tuple[int, int, int, int], list] = {}
+        #: bounding boxes of the footsteps near a step's box of commands (``error_bound``)
+        self._bounds: dict[tuple[int, ...], tuple[float, ...]] = {}
 
     def _fill(self, leg: int, flat: NDArray[np.int64]) -> None:
         """Evaluate the predictor at the grid commands ``flat`` (flat indices) not yet known."""
         table = self.table[leg].reshape(-1, 3)
         todo = flat[np.isnan(table[flat, 0])]
-        if not len(todo):
-            return
-        p = self.predictor.footsteps(self._grid[todo], np.full(len(todo), leg))
+        if len(todo):
+            table[todo] = self._footsteps(_GRID_POINTS[todo], np.full(len(todo), leg))
+
+    def _fill_legs(self, flat: NDArray[np.int64]) -> None:
+        """``_fill`` for both legs at once, in one call of the predictor (an empty table)."""
+        g = _GRID_POINTS[flat]
+        p = self._footsteps(np.concatenate([g, g]), np.repeat([LEFT, RIGHT], len(flat)))
+        table = self.table.reshape(2, -1, 3)
+        table[LEFT, flat], table[RIGHT, flat] = p[: len(flat)], p[len(flat) :]
+
+    def _footsteps(self, g: NDArray[np.float64], leg: NDArray[np.int64]) -> NDArray[np.float64]:
+        p = self.predictor.footsteps(g, leg)
         if np.abs(p[:, 2]).max(initial=0.0) >= 0.5 * math.pi:
             raise PlanningError(
                 "the model predicts footsteps turning by 90 degrees or more; the planner's table "
                 "cannot interpolate them"
             )
-        table[todo] = p
+        return p
 
     def _known_cubes(self, leg: int, corner: NDArray[np.int64]) -> None:
         """The interpolation cells at grid indices ``corner`` (m, 3) known (``_fill``)."""
@@ -115,25 +117,76 @@ class FootstepModel:
         cells = (corner[:, None, :] + _CORNERS[None]).reshape(-1, 3)
         self._fill(leg, np.unique(np.ravel_multi_index(np.minimum(cells, n - 1).T, (n, n, n))))
 
-    def _cell(self, g: ArrayLike, leg: int) -> tuple[list, list[float]]:
-        """The known corners of the grid cell holding command ``g`` (3,), as nested floats
-        ``c[a][b][d][axis]`` (the corner at i + a, j + b, k + d), and ``g``'s fractions in it."""
-        top = len(GRID) - 1 - 1e-9
-        u = [min(max((float(v) + 1.0) / SPACING, 0.0), top) for v in g]
-        i, j, k = (int(v) for v in u)
-        cube = self.table[leg][i : i + 2, j : j + 2, k : k + 2]
-        if np.isnan(cube[..., 0]).any():  # a command the planner does not read ahead
-            self._known_cubes(leg, np.array([[i, j, k]]))
-        return cube.tolist(), [u[0] - i, u[1] - j, u[2] - k]
+    def _cell(self, g: Sequence[float], leg: int) -> tuple[list, tuple[float, float, float]]:
+        """The known corners of the grid cell holding command ``g`` (3,), as eight (x, y, yaw)
+        tuples in C order (the corner at i + a, j + b, k + d is number 4 a + 2 b + d), and ``g``'s
+        fractions in the cell (scalar code: the planner calls this every step)."""
+        ux = (float(g[0]) + 1.0) / _SPACING
+        uy = (float(g[1]) + 1.0) / _SPACING
+        uz = (float(g[2]) + 1.0) / _SPACING
+        ux = _TOP if ux > _TOP else (0.0 if ux < 0.0 else ux)
+        uy = _TOP if uy > _TOP else (0.0 if uy < 0.0 else uy)
+        uz = _TOP if uz > _TOP else (0.0 if uz < 0.0 else uz)
+        i, j, k = int(ux), int(uy), int(uz)
+        key = (leg, i, j, k)
+        cube = self._cells.get(key)
+        if cube is None:
+            block = self.table[leg][i : i + 2, j : j + 2, k : k + 2]
+            if np.isnan(block[..., 0]).any():  # a command the planner does not read ahead
+                self._known_cubes(leg, np.array([[i, j, k]]))
+            cube = self._cells[key] = [tuple(c) for c in block.reshape(8, 3).tolist()]
+        return cube, (ux - i, uy - j, uz - k)
 
-    def _box(self, g_now: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Grid index ranges [lo, hi) per axis of the commands the next step can reach (bisect
-        on the grid's floats: ``np.searchsorted``'s answer without its per-call cost)."""
+    def _box(self, g_now: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Grid index ranges [lo, hi) per axis of the commands the next step can reach."""
+        lo, hi = self._box_floats(np.asarray(g_now, dtype=np.float64).tolist())
+        return np.array(lo), np.array(hi)
+
+    def _box_floats(self, now: Sequence[float]) -> tuple[list[int], list[int]]:
+        """``_box`` in lists (bisect on the grid's floats: ``np.searchsorted``'s answer without its
+        per-call cost)."""
         n, change = len(GRID), self.max_change
-        now = g_now.tolist()
         lo = [min(max(bisect.bisect_left(_GRID, v - change - 1e-9), 0), n - 1) for v in now]
         hi = [min(max(bisect.bisect_right(_GRID, v + change + 1e-9), 1), n) for v in now]
-        return np.array(lo), np.array(hi)
+        return lo, hi
+
+    def error_bound(self, goal: Sequence[float], leg: int, g_now: Sequence[float]) -> float:
+        """A lower bound of ``best_command``'s weighted error for ``goal`` (support frame) at this
+        step's box of commands, in scalar code: the planner skips the search where no footstep it
+        could find is near enough to use.
+
+        Every footstep that search can return, on the grid or interpolated between it, lies within
+        the bounding box (x, y and yaw) of the tabulated footsteps from one grid point below the
+        box to one above it (interpolation's cells; those within the command limit and three
+        spacings beyond are all known, ``__init__``).
+        """
+        lo, hi = self._box_floats(g_now)
+        key = (leg, *lo, *hi)
+        bounds = self._bounds.get(key)
+        if bounds is None:
+            top = len(GRID)
+            near = self.table[leg][
+                max(lo[0] - 1, 0) : min(hi[0] + 1, top),
+                max(lo[1] - 1, 0) : min(hi[1] + 1, top),
+                max(lo[2] - 1, 0) : min(hi[2] + 1, top),
+            ].reshape(-1, 3)
+            near = near[~np.isnan(near[:, 0])]
+            if self._outside[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].all() or not len(near):
+                bounds = ()  # the search's fallback (a box outside the limit): no bound
+            else:
+                bounds = (*near.min(axis=0).tolist(), *near.max(axis=0).tolist())
+            self._bounds[key] = bounds
+        if not bounds:
+            return 0.0
+        x_min, y_min, yaw_min, x_max, y_max, yaw_max = bounds
+        dx = max(x_min - goal[0], goal[0] - x_max, 0.0)
+        dy = max(y_min - goal[1], goal[1] - y_max, 0.0)
+        if yaw_min <= goal[2] <= yaw_max:
+            dyaw = 0.0
+        else:  # yaws lie within +-90 degrees (``_fill``): the nearer end, around the circle
+            dyaw = min(abs(wrap_angle(goal[2] - yaw_min)), abs(wrap_angle(goal[2] - yaw_max)))
+        # less a margin for the rounding of interpolated footsteps
+        return max(math.sqrt(dx * dx + dy * dy + (YAW_WEIGHT * dyaw) ** 2) - 1e-9, 0.0)
 
     def best_command(
         self,
@@ -146,47 +199,52 @@ class FootstepModel:
 
         Returns ``(g, predicted footstep, weighted error [m])``.
         """
-        lo, hi = self._box(g_now)
-        box = self.table[leg, lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
-        weights = np.array([1.0, 1.0, YAW_WEIGHT])
-        diff = (box - goal) * weights
-        diff[..., 2] = wrap_angle(box[..., 2] - goal[2]) * YAW_WEIGHT
+        lo, hi = self._box_floats(g_now.tolist())
+        box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]), slice(lo[2], hi[2]))
+        diff = self.table[leg][box] - goal
+        diff[..., 2] = wrap_angle(diff[..., 2]) * YAW_WEIGHT
         cost = np.einsum("...i,...i->...", diff, diff)
-        cost[self._outside[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]] = np.inf
-        if not np.isfinite(cost).any():  # the box lies outside the safe region: the nearest inside
+        outside = self._outside[box]
+        cost[outside] = np.inf
+        if outside.all():  # the box lies outside the safe region: the nearest inside
             cost = (
                 np.abs(GRID[lo[0] : hi[0], None, None])
                 + np.abs(GRID[None, lo[1] : hi[1], None])
                 + np.abs(GRID[None, None, lo[2] : hi[2]])
             )
-        i, j, k = np.unravel_index(np.argmin(cost), cost.shape)
+        at = int(np.argmin(cost))
+        best = float(cost.flat[at])
+        ij, k = divmod(at, cost.shape[2])
+        i, j = divmod(ij, cost.shape[1])
         index = (lo[0] + i, lo[1] + j, lo[2] + k)
         g = GRID[list(index)]
-        if math.sqrt(cost[i, j, k]) > refine_within:  # far from placeable: the grid point will do
+        if math.sqrt(best) > refine_within:  # far from placeable: the grid point will do
             if np.isnan(self.table[leg][index][0]):
                 self._fill(leg, np.array([np.ravel_multi_index(index, self.table.shape[1:4])]))
-            return g, self.table[leg][index], math.sqrt(cost[i, j, k])
+            return g, self.table[leg][index], math.sqrt(best)
         # refine between grid points: two rounds of a 3x3x3 search on the trilinear interpolation
         # (exact for this piecewise-linear map: its kinks, at g = 0, lie on grid planes)
         low = np.maximum(g_now - self.max_change, -1.0)
         high = np.minimum(g_now + self.max_change, 1.0)
-        for radius in (SPACING / 2, SPACING / 4):
-            candidates = np.minimum(np.maximum(g + radius * _OFFSETS, low), high)  # np.clip's
+        for offsets in _REFINE:
+            candidates = np.minimum(np.maximum(g + offsets, low), high)  # np.clip's
             candidates = candidates[np.abs(candidates).sum(axis=1) <= self.command_limit + 1e-9]
             if not len(candidates):
                 break
-            p_all = self.interpolate(candidates, leg)
-            d = (p_all - goal) * weights
-            d[:, 2] = wrap_angle(p_all[:, 2] - goal[2]) * YAW_WEIGHT
-            best = int(np.argmin((d * d).sum(axis=1)))
-            g = candidates[best]
+            d = self.interpolate(candidates, leg) - goal
+            d[:, 2] = wrap_angle(d[:, 2]) * YAW_WEIGHT
+            g = candidates[int(np.argmin((d * d).sum(axis=1)))]
+        weights = np.array([1.0, 1.0, YAW_WEIGHT])
         p = self._interpolate_one(g, leg)
         err = (p - goal) * weights
         err[2] = wrap_angle(p[2] - goal[2]) * YAW_WEIGHT
         return g, p, float(np.linalg.norm(err))
 
     def best_two_steps(
-        self, goal: NDArray[np.float64], leg: int, g_now: NDArray[np.float64]
+        self,
+        goal: NDArray[np.float64],
+        leg: int,
+        g_now: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """Two steps looked at together: ``leg`` steps now, then the other leg (now the support
         foot) steps to ``goal``, given in the support foot's frame. Both commands on the grid, each
@@ -220,65 +278,106 @@ class FootstepModel:
 
     def interpolate(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
         """Trilinear interpolation of the table at commands ``g`` (m, 3) -> footsteps (m, 3)."""
-        u = np.minimum(np.maximum((g + 1.0) / SPACING, 0.0), len(GRID) - 1 - 1e-9)  # np.clip's
+        n = len(GRID)
+        u = np.minimum(np.maximum((g + 1.0) / SPACING, 0.0), n - 1 - 1e-9)  # np.clip's
         i0 = u.astype(np.int64)
         f = u - i0
-        at = (
-            i0[:, 0, None, None, None] + _CELL[0],
-            i0[:, 1, None, None, None] + _CELL[1],
-            i0[:, 2, None, None, None] + _CELL[2],
-        )
-        cube = self.table[leg][at]  # (m, 2, 2, 2, 3)
-        if np.isnan(cube[..., 0]).any():  # a command the planner does not read ahead
+        flat = (i0[:, 0] * n + i0[:, 1]) * n + i0[:, 2]
+        table = self.table[leg].reshape(-1, 3)
+        corners = table[flat[:, None] + _CORNERS_FLAT]  # (m, 8, 3), in C order of the cell
+        if np.isnan(corners[..., 0]).any():  # a command the planner does not read ahead
             self._known_cubes(leg, i0)
-            cube = self.table[leg][at]
-        w = [np.stack([1.0 - f[:, axis], f[:, axis]], axis=1) for axis in range(3)]
-        out = np.einsum("mi,mj,mk,mijkc->mc", w[0], w[1], w[2], cube)
+            corners = table[flat[:, None] + _CORNERS_FLAT]
+        w = np.empty((len(g), 3, 2))  # per axis, the weights of the cell's lower and upper side
+        w[:, :, 0] = 1.0 - f
+        w[:, :, 1] = f
+        weights = (w[:, 0, :, None, None] * w[:, 1, None, :, None]) * w[:, 2, None, None, :]
+        terms = weights.reshape(-1, 8, 1) * corners
+        # summed corner by corner from zero: the order of einsum("mi,mj,mk,mijkc->mc", ...), which
+        # this replaces at a third of its cost (``_interpolate_one`` does the same in floats; tested)
+        out = 0.0 + terms[:, 0]
+        for corner in range(1, 8):
+            out = out + terms[:, corner]
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
     def _interpolate_one(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
         """``interpolate`` at one command, in floats: the same products, summed in the same order
         as numpy's einsum there, (((w_i w_j) w_k) corner_ijk) over i, j, k in turn (tested)."""
-        c, fractions = self._cell(g, leg)
+        corners, fractions = self._cell(g, leg)
         w = [(1.0 - f, f) for f in fractions]
-        weights = [
-            ((w[0][a] * w[1][b]) * w[2][d], a, b, d) for a in (0, 1) for b in (0, 1) for d in (0, 1)
-        ]
+        weights = [(w[0][a] * w[1][b]) * w[2][d] for a in (0, 1) for b in (0, 1) for d in (0, 1)]
         out = []
         for axis in range(3):
             acc = 0.0
-            for weight, a, b, d in weights:
-                acc = acc + weight * c[a][b][d][axis]
+            for weight, corner in zip(weights, corners, strict=True):
+                acc = acc + weight * corner[axis]
             out.append(acc)
         out[2] = wrap_angle(out[2])
         return np.array(out)
 
-    def footstep(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
+    def footstep(self, g: ArrayLike, leg: int) -> NDArray[np.float64]:
         """The tabulated footstep at one command, shape (3,): trilinear, in scalar code (per step)."""
-        # the cube's corners as floats: the same products and sums as numpy's on the cube, without
-        # its per-call cost
-        c, (fx, fy, fz) = self._cell(g, leg)
+        return np.array(self.footstep_floats(np.asarray(g, dtype=np.float64).tolist(), leg))
+
+    def footstep_floats(self, g: Sequence[float], leg: int) -> tuple[float, float, float]:
+        """``footstep`` on floats: the same products and sums as numpy's on the cell's corners,
+        without its per-call cost."""
+        (c000, c001, c010, c011, c100, c101, c110, c111), (fx, fy, fz) = self._cell(g, leg)
         gx, gy, gz = 1 - fx, 1 - fy, 1 - fz
-        out = []
-        for axis in range(3):
-            z00 = c[0][0][0][axis] * gz + c[0][0][1][axis] * fz
-            z01 = c[0][1][0][axis] * gz + c[0][1][1][axis] * fz
-            z10 = c[1][0][0][axis] * gz + c[1][0][1][axis] * fz
-            z11 = c[1][1][0][axis] * gz + c[1][1][1][axis] * fz
-            y0 = z00 * gy + z01 * fy
-            y1 = z10 * gy + z11 * fy
-            out.append(y0 * gx + y1 * fx)
-        out[2] = wrap_angle(out[2])
-        return np.array(out)
+        x, y, yaw = (
+            ((c000[n] * gz + c001[n] * fz) * gy + (c010[n] * gz + c011[n] * fz) * fy) * gx
+            + ((c100[n] * gz + c101[n] * fz) * gy + (c110[n] * gz + c111[n] * fz) * fy) * fx
+            for n in (0, 1, 2)
+        )
+        return (x, y, (yaw + math.pi) % TAU - math.pi)  # ``wrap_angle``'s, inline
 
 
 _OFFSETS = np.stack(
     np.meshgrid([-1.0, 0.0, 1.0], [-1.0, 0.0, 1.0], [-1.0, 0.0, 1.0], indexing="ij"), -1
 ).reshape(-1, 3)
+#: the two rounds of refinement's candidate offsets around the best command so far
+_REFINE = [radius * _OFFSETS for radius in (SPACING / 2, SPACING / 4)]
 _GRID = GRID.tolist()  # for bisect
+_SPACING = float(SPACING)
+_TOP = len(GRID) - 1 - 1e-9  # the largest grid coordinate a cell's lower corner may have
 _CELL = np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")  # index offsets of a grid cell's corners
 _CORNERS = np.stack([c.ravel() for c in _CELL], axis=1)  # the same, (8, 3)
+#: the same as flat offsets in a table of the grid's shape, in C order
+_CORNERS_FLAT = (_CORNERS[:, 0] * len(GRID) + _CORNERS[:, 1]) * len(GRID) + _CORNERS[:, 2]
+
+
+#: every command of the grid (n^3, 3), in the table's flat order
+_GRID_POINTS = np.stack(np.meshgrid(GRID, GRID, GRID, indexing="ij"), axis=-1).reshape(-1, 3)
+_GRID_POINTS.flags.writeable = False
+
+
+@functools.cache
+def _ahead(command_limit: float) -> NDArray[np.int64]:
+    """The grid commands (flat indices) the planner reads ahead, where the predictor is evaluated
+    when the table is built: the commands within the limit and one interpolation cell beyond,
+    the grid's edges (the farthest footsteps, for ``reach``) and the axes' ends (``advance``).
+    The rest, NaN, is filled when read (``_fill``); a footstep is the same number either way
+    (the predictors work row by row)."""
+    size = np.abs(_GRID_POINTS)
+    at_one = np.isclose(size, 1.0).sum(axis=1)
+    ahead = (
+        (size.sum(axis=1) <= command_limit + 3 * SPACING + 1e-9)
+        | (at_one >= 2)
+        | ((at_one == 1) & (np.isclose(size, 0.0).sum(axis=1) == 2))
+    )
+    flat = np.flatnonzero(ahead)
+    flat.flags.writeable = False
+    return flat
+
+
+@functools.cache
+def _outside(command_limit: float) -> NDArray[np.bool_]:
+    """The grid commands beyond the command limit, (n, n, n)."""
+    a = np.abs(GRID)
+    outside = (a[:, None, None] + a[None, :, None] + a[None, None, :]) > command_limit + 1e-9
+    outside.flags.writeable = False
+    return outside
 
 
 @functools.cache

@@ -43,6 +43,5 @@ def naive_partner(
     """Where the naive controller wants the other foot: beside the target at the current width."""
     width = float(np.hypot(*(feet[0, :2] - feet[1, :2])))
     side = -1.0 if target_leg == 0 else 1.0  # the right foot stands to the left foot's right
-    pose = compose(target, np.array([0.0, side * width, 0.0]))
-    pose[2] = target[2]  # the target's heading as it is, not wrapped again
-    return pose
+    x, y, _ = compose(target, (0.0, side * width, 0.0))
+    return np.array([x, y, target[2]])  # the target's heading as it is, not wrapped again

@@ -17,6 +17,7 @@ re-plans from every measured footstep.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stepcast.errors import PlanningError
 from stepcast.gait.cpg import LEFT, LEGS, RIGHT
-from stepcast.geometry import compose, midpose, relative, rotate, wrap_angle
+from stepcast.geometry import Pose, compose, midpose, relative, rotate, wrap_angle
 from stepcast.plan.footstep_model import FootstepModel
 
 #: Steps after which a plan, or a walk, gives up (the planner's longest plans are about 100).
@@ -59,12 +60,15 @@ class FootstepPlanner:
         self.model = model
         self.config = config or PlannerConfig()
 
-    def partner_goal(self, target: NDArray[np.float64], target_leg: int) -> NDArray[np.float64]:
+    def partner_goal(self, target: ArrayLike, target_leg: int) -> NDArray[np.float64]:
         """Where the other foot stands beside the target foot: the halt stance."""
+        return np.array(self._partner(target, target_leg))
+
+    def _partner(self, target: Sequence[float], target_leg: int) -> Pose:
         halt = self.model.halt[target_leg]  # target foot in the frame of the other foot
         yaw = -halt[2]
         pos = -rotate(halt[:2], yaw)
-        return compose(target, np.array([pos[0], pos[1], yaw]))
+        return compose(target, (pos[0], pos[1], yaw))
 
     def choose(
         self,
@@ -76,57 +80,85 @@ class FootstepPlanner:
         partner: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
         """One step: the command, the predicted landing pose (world), whether it is the final one."""
+        target = _floats(target)
+        partner = self._partner(target, target_leg) if partner is None else _floats(partner)
+        g, pose, final = self._choose(
+            (_floats(feet[0]), _floats(feet[1])),
+            support_leg,
+            _floats(g_now),
+            target,
+            target_leg,
+            partner,
+            _stance(target, partner, target_leg),
+        )
+        return np.array(g), np.array(pose), final
+
+    def _choose(
+        self,
+        feet: Sequence[Pose],
+        support_leg: int,
+        g_now: Pose,
+        target: Pose,
+        target_leg: int,
+        partner: Pose,
+        goal_stance: Pose,
+    ) -> tuple[Pose, Pose, bool]:
+        """``choose`` on tuples of floats: most steps of a plan brake toward the goal stance, and
+        those run in scalar code (the box searches, near the goal, in numpy)."""
         leg = 1 - support_leg
         support = feet[support_leg]
-        partner = self.partner_goal(target, target_leg) if partner is None else partner
         goal = target if leg == target_leg else partner
         p_goal = relative(support, goal)
-        if math.hypot(p_goal[0], p_goal[1]) <= self.model.reach + self.config.approach:
+        # the search's answer is used only within 2 * approach of the goal: skip it beyond
+        if (
+            math.hypot(p_goal[0], p_goal[1]) <= self.model.reach + self.config.approach
+            and self.model.error_bound(p_goal, leg, g_now) <= 2 * self.config.approach
+        ):
+            g_array = np.array(g_now)
             g, p, err = self.model.best_command(
-                p_goal, leg, g_now, refine_within=2 * self.config.approach
+                np.array(p_goal), leg, g_array, refine_within=2 * self.config.approach
             )
             if leg != target_leg and err <= 2 * self.config.approach:
                 # the target foot steps next: place this one where that step can reach the target
-                g2, p2, err2 = self.model.best_two_steps(relative(support, target), leg, g_now)
+                g2, p2, err2 = self.model.best_two_steps(
+                    np.array(relative(support, target)), leg, g_array
+                )
                 if err2 <= self.config.pair_tolerance:
-                    return g2, compose(support, p2), False
+                    return _floats(g2), compose(support, p2.tolist()), False
             if err <= self.config.approach:
-                return g, compose(support, p), leg == target_leg and self._placed(p, p_goal)
-        goals = (target, partner) if target_leg == LEFT else (partner, target)
-        g = self._braking_command(midpose(feet[0], feet[1]), midpose(*goals), g_now)
-        return g, compose(support, self.model.footstep(g, leg)), False
+                final = leg == target_leg and self._placed(p, p_goal)
+                return _floats(g), compose(support, p.tolist()), final
+        g = self._braking_command(midpose(feet[0], feet[1]), goal_stance, g_now)
+        return g, compose(support, self.model.footstep_floats(g, leg)), False
 
-    def _braking_command(
-        self, stance: NDArray[np.float64], goal: NDArray[np.float64], g_now: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
+    def _braking_command(self, stance: Pose, goal: Pose, g_now: Pose) -> Pose:
         """Walk the stance toward the goal stance on the braking curve, within the step's box of
         commands and the command limit (scalar code: it runs every step)."""
-        e = relative(stance, goal)
+        ex, ey, eyaw = relative(stance, goal)
+        ax, ay, ayaw = self.model.advance_floats
         change, limit = self.model.max_change, self.model.command_limit
-        desired = [
-            math.copysign(min(1.0, math.sqrt(2.0 * change * abs(v) / a)), v)
-            for v, a in zip(e.tolist(), self.model.advance.tolist(), strict=True)
-        ]
-        norm = sum(abs(v) for v in desired)
+        two_dg = 2.0 * change
+        # one axis at a time, unrolled, and min and max as comparisons (the same answers on
+        # numbers): this runs in most steps of a plan
+        dx = math.copysign(_at_most(math.sqrt(two_dg * abs(ex) / ax), 1.0), ex)
+        dy = math.copysign(_at_most(math.sqrt(two_dg * abs(ey) / ay), 1.0), ey)
+        dyaw = math.copysign(_at_most(math.sqrt(two_dg * abs(eyaw) / ayaw), 1.0), eyaw)
+        norm = abs(dx) + abs(dy) + abs(dyaw)
         scale = limit / norm if norm > limit else 1.0
-        now = g_now.tolist()
-        g = [
-            min(max(v * scale, max(n - change, -1.0)), min(n + change, 1.0))
-            for v, n in zip(desired, now, strict=True)
-        ]
-        excess = sum(abs(v) for v in g) - limit
+        g = [_within(d * scale, n, change) for d, n in zip((dx, dy, dyaw), g_now, strict=True)]
+        excess = abs(g[0]) + abs(g[1]) + abs(g[2]) - limit
         if excess > 1e-12:  # the box's clamp left the L1 ball: shrink components toward zero,
             # each no further than its box allows, in proportion to how far it may shrink
             nearest = [
                 0.0 if n - change <= 0.0 <= n + change else min(abs(n - change), abs(n + change))
-                for n in now
+                for n in g_now
             ]
             room = [abs(v) - m for v, m in zip(g, nearest, strict=True)]
             share = min(1.0, excess / sum(room)) if sum(room) > 0 else 0.0
             g = [math.copysign(abs(v) - share * r, v) for v, r in zip(g, room, strict=True)]
-        return np.array(g)
+        return (g[0], g[1], g[2])
 
-    def _placed(self, p: NDArray[np.float64], goal: NDArray[np.float64]) -> bool:
+    def _placed(self, p: Sequence[float], goal: Sequence[float]) -> bool:
         """Whether a predicted footstep ``p`` puts the foot on ``goal`` (both support frame)."""
         miss = relative(goal, p)
         return (
@@ -154,12 +186,13 @@ class FootstepPlanner:
             PlanningError: the target is not a pose, lies under the other foot, or (with
                 ``must_arrive``) is out of the model's reach in ``config.max_steps`` steps.
         """
-        feet = np.array(feet, dtype=np.float64)
-        target = (
-            check_target(target, feet, target_leg)
+        array = np.array(feet, dtype=np.float64)
+        target = _floats(
+            check_target(target, array, target_leg)
             if check
             else np.asarray(target, dtype=np.float64)
         )
+        feet = [_floats(array[0]), _floats(array[1])]
         start = midpose(feet[0], feet[1])
         distance = math.hypot(target[0] - start[0], target[1] - start[1])
         steps_cap = self.config.max_steps
@@ -168,15 +201,16 @@ class FootstepPlanner:
                 f"target {distance:.1f} m away is out of reach: {steps_cap} steps of at most "
                 f"{100 * self.model.reach:.0f} cm cannot get there; give a nearer target"
             )
-        partner = self.partner_goal(target, target_leg)
-        g = np.array(g_now, dtype=np.float64)
+        partner = self._partner(target, target_leg)
+        stance = _stance(target, partner, target_leg)
+        g = _floats(np.asarray(g_now, dtype=np.float64))
         steps: list[PlannedStep] = []
         for _ in range(self.config.max_steps):
-            g, pose, final = self.choose(feet, support_leg, g, target, target_leg, partner)
+            g, pose, final = self._choose(feet, support_leg, g, target, target_leg, partner, stance)
             leg = 1 - support_leg
             feet[leg] = pose
             support_leg = leg
-            steps.append(PlannedStep(leg, tuple(g.tolist()), tuple(pose.tolist()), final))
+            steps.append(PlannedStep(leg, g, pose, final))
             if final:
                 return steps
         if must_arrive:
@@ -187,6 +221,33 @@ class FootstepPlanner:
                 f"within {steps_cap} steps (it gets {walked:.2f} m on the way); give a nearer target"
             )
         return steps
+
+
+def _at_most(value: float, bound: float) -> float:
+    """``min(bound, value)``, as a comparison (min(a, b) is b only if b < a)."""
+    return value if value < bound else bound
+
+
+def _within(value: float, now: float, change: float) -> float:
+    """``value`` clamped to the rate limiter's box around ``now`` and to [-1, 1]:
+    ``min(max(value, max(now - change, -1.0)), min(now + change, 1.0))``, as comparisons."""
+    # each as the builtin decides it, to the sign of a zero: max(a, b) is b only if b > a
+    low, high = now - change, now + change
+    low = -1.0 if -1.0 > low else low
+    high = 1.0 if 1.0 < high else high
+    value = low if low > value else value
+    return high if high < value else value
+
+
+def _floats(values: ArrayLike) -> Pose:
+    """Three numbers as a tuple of Python floats (the planner's scalar code is fastest on them)."""
+    x, y, z = np.asarray(values, dtype=np.float64).tolist()
+    return (x, y, z)
+
+
+def _stance(target: Pose, partner: Pose, target_leg: int) -> Pose:
+    """The goal stance: midway between the target and the partner foot's goal."""
+    return midpose(target, partner) if target_leg == LEFT else midpose(partner, target)
 
 
 def check_target(
