@@ -144,6 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
         _plan_arguments,
         _render_arguments,
         _odometry_arguments,
+        _population_arguments,
     ):
         add(sub)
     return parser
@@ -269,6 +270,34 @@ def _reproduce_arguments(sub: argparse._SubParsersAction) -> None:
         help="processes to use (default: every core); the results are the same for any number",
     )
     _force_argument(reproduce)
+
+
+def _population_arguments(sub: argparse._SubParsersAction) -> None:
+    population = sub.add_parser(
+        "population",
+        help="every predictor on a population of simulated builds, on Dask -> table and report",
+    )
+    population.add_argument(
+        "--robots", required=True, help="the individuals: random:A-B, or comma-separated random:N"
+    )
+    population.add_argument(
+        "--minutes", type=_positive_float, default=2.0, help="walking per individual [min] (2)"
+    )
+    population.add_argument("--seed", type=_seed, default=1, help="seed of the sessions' commands")
+    population.add_argument(
+        "--base", default="ariane", help="the design: ariane or conny (both the KidSize) or a .toml"
+    )
+    population.add_argument(
+        "--out", type=_out_path, required=True, help="study directory (a re-run resumes it)"
+    )
+    population.add_argument(
+        "--scheduler", help="address of a running Dask scheduler (default: a local cluster)"
+    )
+    population.add_argument(
+        "--workers",
+        type=_positive_int,
+        help="local cluster processes (default: every core); not with --scheduler",
+    )
 
 
 def _plan_arguments(sub: argparse._SubParsersAction) -> None:
@@ -586,6 +615,54 @@ def _predict(args: argparse.Namespace) -> int:
     return 0
 
 
+def _population(args: argparse.Namespace) -> int:
+    from stepcast.report.population import (
+        StudyConfig,
+        StudyFolder,
+        connect,
+        parse_robots,
+        run_study,
+    )
+    from stepcast.report.population_report import analyse, report_markdown, write_figures
+    from stepcast.report.reproduce import available_cores
+
+    config = StudyConfig(parse_robots(args.robots), args.minutes, args.seed, args.base)
+    if args.scheduler is not None and args.workers is not None:
+        raise StepcastError("--workers sizes the local cluster; a --scheduler has its own workers")
+    folder = StudyFolder(args.out, config)
+    folder.check()  # before the cluster starts, and nothing written until it has
+    start = time.perf_counter()
+    client, close = connect(args.scheduler, args.workers or available_cores())
+    try:
+        folder.open()
+        with _Progress(f"population of {len(config.robots)}", every=30.0) as progress:
+            table = run_study(folder, client, progress.update)
+    finally:
+        close()
+    wall = time.perf_counter() - start
+    answers = analyse(folder)
+    from stepcast.atomic import write_json
+    from stepcast.report.document import markdown_to_html
+
+    write_figures(folder.path, table, answers)
+    write_json(folder.path / "answers.json", {"format": "stepcast-population-answers/1", **answers})
+    markdown = report_markdown(answers, config.to_dict(), wall)
+    _write_text(folder.path / "report.md", markdown)
+    _write_text(folder.path / "report.html", markdown_to_html(markdown))
+    print(
+        f"{answers['evaluated']} of {answers['individuals']} individuals evaluated "
+        f"({len(answers['failed'])} failed) in {wall:.0f} s; report: {folder.path / 'report.html'}"
+    )
+    return 0
+
+
+def _write_text(path: Path, text: str) -> None:
+    from stepcast.atomic import atomic_file
+
+    with atomic_file(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     import dataclasses
 
@@ -865,6 +942,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "reproduce": _reproduce,
         "render": _render,
         "odometry": _odometry,
+        "population": _population,
     }
     if args.subcommand not in handlers:
         parser.print_help(sys.stderr)

@@ -127,7 +127,19 @@ def _validate(doc: object, path: Path) -> tuple[GaitConfig, LinearFootstepModel,
 
 def save_term_model(path: Path, predictor: TermPredictor, provenance: dict[str, object]) -> None:
     """Write a fitted model of the family (``models.TermPredictor``), atomically."""
-    doc = {
+    write_term_model_document(path, term_model_document(predictor, provenance))
+
+
+def write_term_model_document(path: Path, doc: dict[str, object]) -> None:
+    """Write a model document (``term_model_document``) after checking it, atomically."""
+    _validate_term_model(doc, Path(path))
+    write_json(path, doc)
+
+
+def term_model_document(predictor: TermPredictor, provenance: dict[str, object]) -> dict:
+    """The model file's content for a fitted model of the family, as JSON-ready data (a worker on
+    another machine makes it; the machine that holds the output writes it)."""
+    return {
         "format": TERM_MODEL_FORMAT,
         "model": predictor.name,
         "description": predictor.spec.description
@@ -147,8 +159,6 @@ def save_term_model(path: Path, predictor: TermPredictor, provenance: dict[str, 
         },
         "provenance": provenance,
     }
-    _validate_term_model(doc, Path(path))
-    write_json(path, doc)
 
 
 def _validate_term_model(doc: dict, path: Path) -> TermPredictor:
