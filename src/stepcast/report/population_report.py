@@ -21,6 +21,8 @@ from stepcast.report.population import LEARNED, StudyFolder, population_individu
 
 #: Individuals used for transfer (each one's model applied to each other) and the learning curve.
 SUBSET = 20
+LEARNING_SUBSET = 40
+LEARNING_DRAWS = 3  # random training sets per individual and size (their mean error counts)
 LEARNING_SIZES = (10, 20, 50, 100, 200)
 POOL_GROUPS = 5  # the pooled model is fitted on the other groups' individuals
 SIZES = ("joint_offset_rms_deg", "backlash_mean_deg", "length_error_rms_mm", "servo_gain_error")
@@ -48,7 +50,7 @@ def analyse(folder: StudyFolder) -> dict[str, object]:
         "gain_by_size": gain_by_size(ok),
         "transfer": transfer(steps, gait, specs[:SUBSET]),
         "pooled": pooled(steps, gait),
-        "learning_curve": learning_curve(steps, gait, specs[:SUBSET]),
+        "learning_curve": learning_curve(steps, gait, specs[:LEARNING_SUBSET]),
     }
 
 
@@ -231,7 +233,7 @@ def learning_curve(
     steps: dict[str, pd.DataFrame], gait: GaitConfig, subset: list[str]
 ) -> dict[str, object]:
     """Per number of steps n recorded on a new individual (n drawn from its first three quarters,
-    as the paper's learning curve draws them): the error on its last quarter of a model fitted
+    as the paper's learning curve draws them; the mean of ``LEARNING_DRAWS`` draws): the error on its last quarter of a model fitted
     from scratch, of the pooled model (fitted without it) adapted by an offset from the n steps,
     and of the kinematic and the calibrated model (n steps)."""
     from stepcast.errors import FitError
@@ -250,18 +252,28 @@ def learning_curve(
             train, test = _halves(steps[s])
             if len(train) < n:
                 continue
-            rng = np.random.default_rng([n, subset.index(s)])  # the same draw on every run
-            pick = np.sort(rng.choice(len(train), size=n, replace=False))
-            first, y = train.iloc[pick], target_values(train, TARGET)[pick]
-            try:
-                scratch.append(_error_cm(_fit(first, gait, y=y), test))
-            except FitError:  # too few varied steps for the model's terms
-                scratch.append(np.nan)
-            try:
-                calibrated.append(_error_cm(_fit(first, gait, "calibrated", y), test))
-            except FitError:
-                calibrated.append(np.nan)
-            adapted.append(_error_cm(_Offset(population[s], first, y), test))
+            rng = np.random.default_rng([n, subset.index(s)])  # the same draws on every run
+            y_train = target_values(train, TARGET)
+            errors: dict[str, list[float]] = {"scratch": [], "calibrated": [], "adapted": []}
+            for _ in range(LEARNING_DRAWS):
+                pick = np.sort(rng.choice(len(train), size=n, replace=False))
+                first, y = train.iloc[pick], y_train[pick]
+                for key, make in (
+                    ("scratch", lambda f=first, y=y: _fit(f, gait, y=y)),
+                    ("calibrated", lambda f=first, y=y: _fit(f, gait, "calibrated", y)),
+                    ("adapted", lambda f=first, y=y, s=s: _Offset(population[s], f, y)),
+                ):
+                    try:
+                        errors[key].append(_error_cm(make(), test))
+                    except FitError:  # too few varied steps for the model's terms
+                        errors[key].append(np.nan)
+            scratch.append(
+                float(np.nanmean(errors["scratch"]))
+                if np.isfinite(errors["scratch"]).any()
+                else np.nan
+            )
+            calibrated.append(float(np.nanmean(errors["calibrated"])))
+            adapted.append(float(np.mean(errors["adapted"])))
             kin.append(_error_cm(kinematic, test))
         if not kin:
             continue
