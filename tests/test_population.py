@@ -122,3 +122,54 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()  # nothing written
+
+
+def test_ctrl_c_on_a_cluster_then_a_rerun_gives_the_uninterrupted_table(in_process, tmp_path):
+    """The CLI on a 2-process LocalCluster, SIGINT once the first individual is on disk: exit
+    130 and no worker left; the re-run finishes the rest, to the in-process table."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "pop"
+    argv = [sys.executable, "-m", "stepcast", "population", "--robots", ROBOTS]
+    argv += ["--minutes", str(MINUTES), "--out", str(out), "--workers", "2"]
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # not ignored in the child
+    try:
+        process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    deadline = time.monotonic() + 120
+    while not list((out / "individuals").glob("*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    workers = _children(process.pid)  # the cluster's processes (and their resource tracker)
+    assert workers
+    process.send_signal(signal.SIGINT)
+    code = process.wait(30)
+    err = process.stderr.read()
+    if code != 0:  # it may have finished the last individual before the signal
+        assert code == 130 and "stopped by SIGINT" in err, err
+        assert not (out / "population.parquet").exists()
+    gone = time.monotonic() + 5
+    while any(os.path.exists(f"/proc/{w}") for w in workers) and time.monotonic() < gone:
+        time.sleep(0.05)
+    assert not [w for w in workers if os.path.exists(f"/proc/{w}")], "workers left"
+    assert subprocess.run(argv, capture_output=True).returncode == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "population.parquet"), in_process)
+
+
+def _children(pid: int) -> list[int]:
+    import os
+
+    found = []
+    for p in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{p}/stat") as f:
+                parent = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if parent == pid:
+            found.append(int(p))
+    return found
