@@ -24,15 +24,20 @@ def held() -> Iterator[None]:
     """Interrupts that arrive in the block take effect when it ends (the first of them)."""
     received: list[int] = []
     handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        handlers = {s: signal.signal(s, lambda n, _frame: received.append(n)) for s in INTERRUPTS}
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
-    try:
+    mask = None
+    try:  # an interrupt while the handlers are swapped in: they are swapped back all the same
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+        if threading.current_thread() is threading.main_thread():
+            for s in INTERRUPTS:
+                handler = signal.getsignal(s)  # None: set outside Python; left alone
+                if handler is not None:
+                    handlers[s] = handler  # first, so that the swap back has it
+                    signal.signal(s, lambda n, _frame: received.append(n))
         yield
     finally:
         for s, handler in handlers.items():
             signal.signal(s, handler)
-        # a signal still pending is delivered here, to the real handler
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if mask is not None:  # a signal still pending is delivered here, to the real handler
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         if received:  # one that reached the recording handler: raise it again, for the real one
             signal.raise_signal(received[0])
