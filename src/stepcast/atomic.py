@@ -56,9 +56,13 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     target = Path(target)
     _check_replaceable_directory(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the result should look like mkdir's
+    tmp = None
     try:
+        with interrupts.held():  # made and named whole, so that the cleanup below knows it
+            tmp = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+            )
+            tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it private; mkdir's would not be
         yield tmp
         marker = {"written_by": "stepcast", "files": _manifest(tmp)}
         (tmp / MARKER).write_text(json.dumps(marker, indent=1) + "\n", encoding="utf-8")
@@ -72,8 +76,9 @@ def atomic_directory(target: Path) -> Iterator[Path]:
             else:
                 tmp.rename(target)
     except BaseException:
-        with interrupts.held():
-            shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            with interrupts.held():
+                shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
@@ -95,19 +100,22 @@ def atomic_file(target: Path, mode: str = "wb") -> Iterator[Path]:
     """Yield a temporary path beside ``target``; it is renamed onto ``target`` on success."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    # keep the suffix last: some writers (ezc3d) append their own suffix to names without it
-    fd, name = tempfile.mkstemp(
-        prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent
-    )
-    os.close(fd)
-    tmp = Path(name)
-    tmp.chmod(0o666 & ~_umask())
+    tmp = None
     try:
+        with interrupts.held():  # made and named whole, so that the cleanup below knows it
+            # keep the suffix last: some writers (ezc3d) append their own suffix to names without it
+            fd, name = tempfile.mkstemp(
+                prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent
+            )
+            os.close(fd)
+            tmp = Path(name)
+            tmp.chmod(0o666 & ~_umask())
         yield tmp
         os.replace(tmp, target)
     except BaseException:
-        with interrupts.held():
-            tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            with interrupts.held():
+                tmp.unlink(missing_ok=True)
         raise
 
 
