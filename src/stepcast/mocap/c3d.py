@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from stepcast import interrupts
 from stepcast.atomic import atomic_file
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.pool import POLL
@@ -286,9 +287,10 @@ def _parse_isolated(path: Path) -> dict[str, object]:
     context = multiprocessing.get_context("fork")
     parent, child = context.Pipe(duplex=False)
     process = context.Process(target=_child, args=(str(path), child), daemon=True)
-    process.start()
-    child.close()
     try:
+        with interrupts.held():  # started whole, so that the ``except`` below can kill it
+            process.start()
+        child.close()
         deadline = time.monotonic() + PARSE_TIMEOUT
         # in slices, so that an interrupt the kernel gave another thread is raised promptly
         while not parent.poll(POLL):
@@ -303,11 +305,13 @@ def _parse_isolated(path: Path) -> dict[str, object]:
             "the file is malformed"
         ) from None
     except BaseException:  # an interrupt: the child must not outlive it
-        process.kill()
+        if process.pid is not None:
+            process.kill()
         raise
     finally:
         parent.close()
-        process.join(timeout=5)
+        if process.pid is not None:
+            process.join(timeout=5)
     if status != "ok":
         raise RecordingError(f"{path}: not a readable C3D file ({payload})")
     return payload  # type: ignore[return-value]
