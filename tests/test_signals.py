@@ -51,15 +51,21 @@ def _try(argv: list[str], out: Path, delay: float, signum: int) -> dict[str, obj
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "STEPCAST_DEBUG": ""},
+        # faulthandler: a hung job is sent SIGABRT, and its threads' stacks tell where it hangs
+        env={**os.environ, "STEPCAST_DEBUG": "", "PYTHONFAULTHANDLER": "1"},
     )
     time.sleep(delay)
     process.send_signal(signum)
     try:
         code = process.wait(EXIT_DEADLINE)
     except subprocess.TimeoutExpired:
-        process.kill()
-        return {"hung": True, "delay": delay}
+        process.send_signal(signal.SIGABRT)
+        try:
+            _, err = process.communicate(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            err = "(no stack dump within 5 s of SIGABRT)"
+        return {"hung": True, "delay": delay, "stacks": err[-6000:]}
     err = process.stderr.read()
     deadline = time.monotonic() + WORKERS_GONE
     while _processes_with(str(out)) and time.monotonic() < deadline:
