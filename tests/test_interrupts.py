@@ -53,3 +53,33 @@ def test_no_interrupt_no_effect(sigint_raises):
         pass
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
+def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again_outside(capsys):
+    """Python runs signal handlers at any line, a garbage collector's callback's included, where
+    the handler's exception is printed as ignored: the CLI's hook sends the signal again."""
+    import sys
+    import weakref
+
+    from stepcast import cli
+
+    cli._received.clear()
+    hook = sys.unraisablehook
+    sys.unraisablehook = cli._redeliver_swallowed(hook)
+    previous = signal.signal(signal.SIGTERM, cli._raise_terminated)
+    try:
+
+        class Thing:
+            pass
+
+        thing = Thing()
+        ref = weakref.ref(thing, lambda _ref: signal.raise_signal(signal.SIGTERM))
+        with pytest.raises(cli._Terminated):
+            del thing  # the callback runs here, and the handler in it
+            for _ in range(100):
+                time.sleep(0.001)
+        assert ref() is None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        sys.unraisablehook = hook
+    assert "Traceback" not in capsys.readouterr().err  # not printed as ignored either

@@ -8,8 +8,9 @@ import os
 import re
 import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -905,6 +906,34 @@ def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+#: How long after an interrupt was swallowed it is sent again [s]: time for the garbage
+#: collector's callback to have returned.
+REDELIVER_AFTER = 0.01
+
+
+def _redeliver_swallowed(hook: Callable[[object], None]) -> Callable[[object], None]:
+    """A ``sys.unraisablehook`` for the job's run: Python runs a signal handler at any line, and
+    when that line is in a finalizer or a weakref callback of the garbage collector, the handler's
+    exception cannot propagate, is printed as ignored, and the job went on as if no signal had
+    come (the signal test's hangs). Such an interrupt of ours is marked again for the main thread,
+    to be raised at its next line outside; anything else goes to ``hook``."""
+
+    def unraisable(info: object) -> None:
+        exc = getattr(info, "exc_value", None)
+        if isinstance(exc, KeyboardInterrupt) and _received:
+            signum = exc.signum if isinstance(exc, _Terminated) else signal.SIGINT
+            # sent from another thread, a moment later: sent from here, Python would run the
+            # handler at this function's next line, where it is swallowed again
+            main = threading.main_thread().ident
+            again = threading.Timer(REDELIVER_AFTER, signal.pthread_kill, (main, signum))
+            again.daemon = True
+            again.start()
+            return
+        hook(info)
+
+    return unraisable
+
+
 #: What ``main`` returns for a job ended by a signal: 128 + N.
 INTERRUPTED = {128 + s for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
 
@@ -948,6 +977,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     _received.clear()
+    hook = sys.unraisablehook
+    sys.unraisablehook = _redeliver_swallowed(hook)
     previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when ignored
         previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupt)
@@ -983,3 +1014,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        sys.unraisablehook = hook
