@@ -65,7 +65,9 @@ def _try(argv: list[str], out: Path, delay: float, signum: int) -> dict[str, obj
         except subprocess.TimeoutExpired:
             process.kill()
             err = "(no stack dump within 5 s of SIGABRT)"
-        return {"hung": True, "delay": delay, "stacks": err[-6000:]}
+        # the threads' stacks, without the list of extension modules that ends the dump
+        stacks = err[err.find("Fatal Python error") :].split("\nExtension modules:")[0]
+        return {"hung": True, "delay": delay, "stacks": stacks[:8000]}
     err = process.stderr.read()
     deadline = time.monotonic() + WORKERS_GONE
     while _processes_with(str(out)) and time.monotonic() < deadline:
