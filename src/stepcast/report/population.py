@@ -223,11 +223,10 @@ def _evaluate(
 
 def _step_errors(predicted: np.ndarray, measured: np.ndarray) -> tuple[float, float]:
     """Mean position [m] and yaw [rad] error over the steps where both are defined."""
-    from stepcast.geometry import wrap_angle
+    from stepcast.predict.base import footstep_errors
 
     ok = np.isfinite(predicted).all(axis=1) & np.isfinite(measured).all(axis=1)
-    position = np.hypot(*(predicted[ok, :2] - measured[ok, :2]).T)
-    yaw = np.abs(wrap_angle(predicted[ok, 2] - measured[ok, 2]))
+    position, yaw = footstep_errors(predicted[ok], measured[ok])
     return float(position.mean()), float(yaw.mean())
 
 

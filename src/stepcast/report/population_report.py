@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from stepcast.gait.control import GaitConfig
-from stepcast.predict.base import unmirror
+from stepcast.predict.base import footstep_errors, unmirror
 from stepcast.predict.models import TermPredictor, target_values
 from stepcast.predict.validation import step_arrays
 from stepcast.report.population import LEARNED, StudyFolder, population_individual
@@ -148,7 +148,7 @@ def _error_cm(predictor, steps: pd.DataFrame) -> float:
     y = target_values(steps, TARGET)
     p = predictor.footsteps(g, leg)
     ok = np.isfinite(y).all(axis=1)
-    return float(100 * np.hypot(*(p[ok, :2] - y[ok, :2]).T).mean())
+    return float(100 * footstep_errors(p[ok], y[ok])[0].mean())
 
 
 def _halves(steps: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
