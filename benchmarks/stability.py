@@ -1,14 +1,19 @@
 """Stability: falls and stumbles in 5-minute sessions of random commands, per robot and seed.
 
-    python benchmarks/stability.py [--minutes 5] [--seeds 1 2 3 4 5]
+    python benchmarks/stability.py [--minutes 5] [--seeds 1 2 3 4 5] [--feedback]
 
 Issue requirement: ariane falls at most once in each 5-minute session; conny falls or stumbles more.
+With ``--feedback`` the gaits use the shipped trunk-attitude feedback (issue 13: conny at most 2
+falls per session, ariane 0); the IMU's noise comes from ``default_rng([seed, 1])``, as in
+``stepcast walk``. Sessions run in ``--workers`` processes (their rows do not depend on it).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from rich.console import Console
@@ -16,8 +21,24 @@ from rich.table import Table
 
 from stepcast.robot.individuals import load_individual
 from stepcast.sim.commands import random_commands
-from stepcast.sim.session import truth_table
+from stepcast.sim.session import IMU_STREAM, truth_table
 from stepcast.sim.simulator import SimulationConfig, simulate_session
+
+
+def session(robot: str, seed: int, minutes: float, feedback: bool) -> tuple:
+    """One session: falls, stumbles, steps, valid share, wall time [s]."""
+    individual = load_individual(robot)
+    if feedback:
+        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
+    sim = SimulationConfig()
+    commands, _ = random_commands(minutes * 60, sim.gait_dt, np.random.default_rng(seed))
+    start = time.perf_counter()
+    rec = simulate_session(
+        individual, commands, sim, imu_rng=np.random.default_rng([seed, IMU_STREAM])
+    )
+    wall = time.perf_counter() - start
+    steps = len(truth_table(rec, sim))
+    return len(rec.falls), len(rec.stumbles), steps, float(rec.valid.mean()), wall
 
 
 def main() -> None:
@@ -25,32 +46,29 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=5.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     parser.add_argument("--robots", nargs="+", default=["ariane", "conny"])
+    parser.add_argument("--feedback", action="store_true", help="with trunk-attitude feedback")
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    sim = SimulationConfig()
-    table = Table(title=f"Stability over {args.minutes:g}-minute random-command sessions")
+    mode = "trunk-attitude feedback" if args.feedback else "open loop"
+    table = Table(title=f"Stability over {args.minutes:g}-minute random-command sessions, {mode}")
     for column in ("robot", "seed", "falls", "stumbles", "steps", "valid share", "wall (s)"):
         table.add_column(column, justify="right")
+    jobs = [(robot, seed) for robot in args.robots for seed in args.seeds]
+    with ProcessPoolExecutor(args.workers) as pool:
+        rows = list(
+            pool.map(
+                session,
+                *zip(*jobs, strict=True),
+                [args.minutes] * len(jobs),
+                [args.feedback] * len(jobs),
+            )
+        )
     totals: dict[str, list[int]] = {}
-    for robot in args.robots:
-        individual = load_individual(robot)
-        for seed in args.seeds:
-            commands, _ = random_commands(
-                args.minutes * 60, sim.gait_dt, np.random.default_rng(seed)
-            )
-            start = time.perf_counter()
-            rec = simulate_session(individual, commands, sim)
-            wall = time.perf_counter() - start
-            steps = len(truth_table(rec, sim))
-            totals.setdefault(robot, []).append(len(rec.falls))
-            table.add_row(
-                robot,
-                str(seed),
-                str(len(rec.falls)),
-                str(len(rec.stumbles)),
-                str(steps),
-                f"{rec.valid.mean():.1%}",
-                f"{wall:.1f}",
-            )
+    for (robot, seed), (falls, stumbles, steps, valid, wall) in zip(jobs, rows, strict=True):
+        totals.setdefault(robot, []).append(falls)
+        table.add_row(
+            robot, str(seed), str(falls), str(stumbles), str(steps), f"{valid:.1%}", f"{wall:.1f}"
+        )
     console = Console()
     console.print(table)
     for robot, falls in totals.items():

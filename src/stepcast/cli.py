@@ -151,6 +151,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _feedback_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--feedback",
+        action="store_true",
+        help="walk with trunk-attitude feedback (the shipped gains; docs/gait.md), not open loop",
+    )
+
+
+def _individual(args: argparse.Namespace):  # -> Individual
+    """The robot of ``--robot``, with the shipped trunk-attitude feedback if ``--feedback``."""
+    import dataclasses
+
+    from stepcast.robot.individuals import load_individual
+
+    individual = load_individual(args.robot)
+    if getattr(args, "feedback", False):
+        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
+    return individual
+
+
 def _walk_arguments(sub: argparse._SubParsersAction) -> None:
     walk = sub.add_parser("walk", help="simulate a walking session of random gait commands")
     walk.add_argument(
@@ -176,6 +196,7 @@ def _walk_arguments(sub: argparse._SubParsersAction) -> None:
         help="motion-capture noise, standard deviation per coordinate [mm]",
     )
     walk.add_argument("--no-c3d", action="store_true", help="write no motion-capture file")
+    _feedback_argument(walk)
     walk.add_argument(
         "--bag",
         action="store_true",
@@ -318,6 +339,7 @@ def _plan_arguments(sub: argparse._SubParsersAction) -> None:
         "--out", type=_out_path, required=True, help="directory for plan.json and plan.png"
     )
     plan.add_argument("--seed", type=_seed, default=1, help="seed of the capture noise")
+    _feedback_argument(plan)
     _force_argument(plan)
 
 
@@ -428,7 +450,6 @@ def _claim(args: argparse.Namespace, kind: str, inputs: Sequence[Path] = ()) -> 
 
 
 def _walk(args: argparse.Namespace) -> int:
-    from stepcast.robot.individuals import load_individual
     from stepcast.sim.capture import CaptureConfig
     from stepcast.sim.session import MAX_MINUTES, walk_session
     from stepcast.sim.simulator import SimulationConfig
@@ -437,7 +458,7 @@ def _walk(args: argparse.Namespace) -> int:
         physics_dt=args.physics_dt, gait_dt=1.0 / args.gait_rate, capture_rate=args.capture_rate
     )
     capture = None if args.no_c3d else CaptureConfig(noise=args.noise / 1000.0)
-    individual = load_individual(args.robot)
+    individual = _individual(args)
     if args.minutes > MAX_MINUTES:
         raise StepcastError(
             f"--minutes {args.minutes:g}; valid: more than 0, at most {MAX_MINUTES:g}"
@@ -717,9 +738,8 @@ def _plan(args: argparse.Namespace) -> int:
     from stepcast.predict.kinematic import KinematicPredictor
     from stepcast.predict.model_file import load_model
     from stepcast.report.planning import plan_and_walk, write_walk
-    from stepcast.robot.individuals import load_individual
 
-    individual = load_individual(args.robot)
+    individual = _individual(args)
     predictor = (
         load_model(args.model, individual.gait)
         if args.model
@@ -736,7 +756,11 @@ def _plan(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     walk = plan_and_walk(individual, predictor, np.array(args.target), leg, args.seed)
     wall = time.perf_counter() - start
-    about = {"robot": individual.name, "model": str(args.model) if args.model else "kinematic"}
+    about = {
+        "robot": individual.name,
+        "model": str(args.model) if args.model else "kinematic",
+        "feedback": individual.gait.feedback,
+    }
     write_walk(args.out, walk, about)
     if walk.fell:
         print(f"the robot fell after {walk.steps} steps; see {args.out / 'plan.json'}")

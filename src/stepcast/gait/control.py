@@ -7,6 +7,7 @@ the paper's symbols.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, fields
 
@@ -27,6 +28,29 @@ from stepcast.gait.leg_interface import (
 
 COMMAND_FIELDS: tuple[str, ...] = ("sagittal", "lateral", "turn")
 SAGITTAL, LATERAL, TURN = range(3)
+#: The gains of the trunk-attitude feedback; any of them not 0 closes the loop.
+FEEDBACK_GAINS: tuple[str, ...] = (
+    "feedback_hip_roll",
+    "feedback_ankle_roll",
+    "feedback_hip_pitch",
+    "feedback_ankle_pitch",
+)
+#: Every field of the feedback (``gait.feedback``).
+FEEDBACK_FIELDS: tuple[str, ...] = (
+    *FEEDBACK_GAINS,
+    "feedback_roll_rate_time",
+    "feedback_pitch_rate_time",
+    "feedback_deadband",
+    "feedback_reference_time",
+)
+#: The feedback stepcast ships (``GaitConfig.with_feedback``), tuned by measurement on the tuning
+#: seeds 101-104 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``).
+TUNED_FEEDBACK: dict[str, float] = {
+    "feedback_ankle_pitch": 0.4,
+    "feedback_pitch_rate_time": 0.07,
+    "feedback_deadband": 0.015,
+    "feedback_reference_time": 2.0,
+}
 
 
 @dataclass(frozen=True)
@@ -66,6 +90,24 @@ class GaitConfig:
     trunk_lean: float = 0.084
     #: Largest change of any command component per second [1/s] (1/s fell in a prototype).
     command_rate_limit: float = 0.5
+    # Trunk-attitude feedback (``gait.feedback``): all gains 0, the default, is the paper's open
+    # loop. The leg and foot angles move by gain x (tilt error + rate time x tilt rate).
+    #: leg roll per rad of trunk roll error [rad/rad]
+    feedback_hip_roll: float = 0.0
+    #: sole roll per rad of trunk roll error [rad/rad]
+    feedback_ankle_roll: float = 0.0
+    #: weight of the roll rate against the roll error [s]
+    feedback_roll_rate_time: float = 0.0
+    #: leg pitch per rad of trunk pitch error [rad/rad]
+    feedback_hip_pitch: float = 0.0
+    #: sole pitch per rad of trunk pitch error [rad/rad]
+    feedback_ankle_pitch: float = 0.0
+    #: weight of the pitch rate against the pitch error [s]
+    feedback_pitch_rate_time: float = 0.0
+    #: tilt errors smaller than this are not corrected [rad]
+    feedback_deadband: float = 0.0
+    #: time constant of the reference attitude, a running average of the measured one [s]
+    feedback_reference_time: float = 2.0
 
     def __post_init__(self) -> None:
         limits = {
@@ -81,6 +123,14 @@ class GaitConfig:
             "weight_shift_lead": (-1.5, 1.5),
             "trunk_lean": (-0.3, 0.5),
             "command_rate_limit": (0.01, 100.0),
+            "feedback_hip_roll": (-3.0, 3.0),
+            "feedback_ankle_roll": (-3.0, 3.0),
+            "feedback_roll_rate_time": (0.0, 0.5),
+            "feedback_hip_pitch": (-3.0, 3.0),
+            "feedback_ankle_pitch": (-3.0, 3.0),
+            "feedback_pitch_rate_time": (0.0, 0.5),
+            "feedback_deadband": (0.0, 0.2),
+            "feedback_reference_time": (0.1, 60.0),
         }
         for name, (low, high) in limits.items():
             value = getattr(self, name)
@@ -108,6 +158,31 @@ class GaitConfig:
     def gains(self) -> NDArray[np.float64]:
         """The configuration vector c = (c_sagittal, c_lateral, c_turn), in [rad]."""
         return np.array([self.sagittal_gain, self.lateral_gain, self.turn_gain])
+
+    @property
+    def feedback_gains(self) -> dict[str, float]:
+        """The ``feedback_*`` fields (``gait.feedback.AttitudeFeedback``)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name in FEEDBACK_FIELDS}
+
+    @property
+    def feedback(self) -> bool:
+        """Whether the gait closes the loop on the trunk's attitude (any feedback gain not 0)."""
+        return any(getattr(self, name) != 0.0 for name in FEEDBACK_GAINS)
+
+    def with_feedback(self, gains: dict[str, float] | None = None) -> GaitConfig:
+        """This gait with trunk-attitude feedback: ``gains`` (``feedback_*`` fields), by default
+        the shipped ``TUNED_FEEDBACK``."""
+        gains = TUNED_FEEDBACK if gains is None else gains
+        unknown = sorted(set(gains) - set(FEEDBACK_FIELDS))
+        if unknown:
+            raise InvalidConfigError(
+                f"unknown feedback field(s) {', '.join(unknown)}; valid: {', '.join(FEEDBACK_FIELDS)}"
+            )
+        return dataclasses.replace(self, **gains)
+
+    def without_feedback(self) -> GaitConfig:
+        """This gait open loop: every feedback gain 0."""
+        return dataclasses.replace(self, **{name: 0.0 for name in FEEDBACK_GAINS})
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)

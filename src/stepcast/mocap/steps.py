@@ -30,6 +30,7 @@ from scipy.signal import savgol_filter
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig, leg_poses
 from stepcast.gait.cpg import LEFT, LEGS
+from stepcast.gait.feedback import CORRECTIONS
 from stepcast.geometry import relative_pose, rotate, wrap_angle
 from stepcast.mocap.c3d import Recording, read_c3d
 from stepcast.mocap.clock import estimate_offset, exchange_rows
@@ -246,6 +247,12 @@ def footsteps(
 
 
 GAIT_LOG_COLUMNS = ("time", *COMMAND_FIELDS, "phase", "support")
+#: A gait log with trunk-attitude feedback (``gait.feedback``) gives each step its feedback
+#: corrections at the touch-down and their mean over the step before it [rad].
+FEEDBACK_STEP_COLUMNS = (
+    *CORRECTIONS,
+    *(f"{name}_step" for name in CORRECTIONS),
+)
 LEG_ANGLE_COLUMNS = tuple(
     f"{role}_leg_{angle}" for role in ("swing", "support") for angle in ("roll", "pitch", "yaw")
 )
@@ -302,6 +309,8 @@ def pair_with_gait_log(
         out[name] = picked[name].to_numpy()
     if "valid" in gait_log.columns:
         out["gait_valid"] = picked["valid"].to_numpy(dtype=bool)
+    if all(name in gait_log.columns for name in CORRECTIONS):
+        _attach_feedback(out, gait_log, log_time, row, dt, gait)
     if gait is not None and len(out):
         g = np.clip(out[list(COMMAND_FIELDS)].to_numpy(dtype=np.float64), -1.0, 1.0)
         poses = leg_poses(g, out["phase"].to_numpy(dtype=np.float64), gait)  # (k, 2, 6)
@@ -314,6 +323,28 @@ def pair_with_gait_log(
         for name in LEG_ANGLE_COLUMNS:
             out[name] = np.nan
     return out
+
+
+def _attach_feedback(
+    out: pd.DataFrame,
+    gait_log: pd.DataFrame,
+    log_time: NDArray[np.float64],
+    row: NDArray[np.int64],
+    dt: float,
+    gait: GaitConfig | None,
+) -> None:
+    """The feedback corrections at each step's row of the log, and their mean over the step that
+    ended there (1 / step_frequency, or 0.28 s without the gait; the rows up to and including it)."""
+    values = gait_log[list(CORRECTIONS)].to_numpy(dtype=np.float64)
+    values = np.where(np.isfinite(values), values, 0.0)
+    period = 1.0 / gait.step_frequency if gait is not None else 0.28
+    width = max(1, round(period / dt))
+    total = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+    first = np.maximum(row + 1 - width, 0)
+    mean = (total[row + 1] - total[first]) / (row + 1 - first)[:, None]
+    for i, name in enumerate(CORRECTIONS):
+        out[name] = values[row, i]
+        out[f"{name}_step"] = mean[:, i]
 
 
 def extract_steps(

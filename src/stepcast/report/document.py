@@ -102,6 +102,7 @@ def report_markdown(results: Results) -> str:
         _dead_reckoning(m),
         _step_size(m),
         _planning(results),
+        _feedback(m),
         _detection(m),
         _figures(),
         _times(results.times),
@@ -469,6 +470,85 @@ def _planning(results: Results) -> list[str]:
                 f"| {robot} | {method} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |"
             )
     return lines
+
+
+def _feedback(m: dict) -> list[str]:
+    """Open loop and trunk-attitude feedback side by side (``report.feedback``)."""
+    fb = m.get("feedback")
+    if fb is None:
+        return []
+    gains = ", ".join(f"{k.removeprefix('feedback_')} {v:g}" for k, v in fb["gains"].items())
+    lines = [
+        "",
+        "## Trunk-attitude feedback beside the open loop (beyond the paper)",
+        "",
+        "Each robot walked the same commands (the same seed) a second time with the gait's "
+        "trunk-attitude feedback on (docs/gait.md): the IMU's roll and pitch (20 ms late, biased "
+        f"and noisy) correct the leg and foot angles. Gains: {gains}. Predictors are fitted on "
+        "each mode's own steps and cross-validated on contiguous time blocks; per-step errors "
+        "are against each model's own target (paper: p = T(q); footprint: the foot from the "
+        "other foot's landing), drift after 5 s of chained steps.",
+        "",
+        "| robot | mode | falls | stumbles | steps |",
+        "|---|---|---|---|---|",
+    ]
+    robots = fb["robots"]
+    modes = (("open_loop", "open loop"), ("feedback", "feedback"))
+    for robot, r in robots.items():
+        for key, label in modes:
+            w = r["walked"][key]
+            lines.append(f"| {robot} | {label} | {w['falls']} | {w['stumbles']} | {w['steps']} |")
+    lines += [
+        "",
+        "| robot | model / target | per step, open loop | per step, feedback | 5-s drift, open loop | 5-s drift, feedback |",
+        "|---|---|---|---|---|---|",
+    ]
+    for robot, r in robots.items():
+        for name in r["predictors"]["open_loop"]:
+            o, f = r["predictors"]["open_loop"][name], r["predictors"]["feedback"][name]
+            lines.append(
+                f"| {robot} | {name} | {_short(o['per_step'])} | {_short(f['per_step'])} | "
+                f"{_short(o['drift_5s'])} | {_short(f['drift_5s'])} |"
+            )
+    lines += [
+        "",
+        "Which feedback inputs matter: the hybrid model with a linear term in the feedback "
+        "corrections (at the touch-down, and their mean over the step), all together and each "
+        "alone; r is the correlation of the hybrid model's residual with the input (sagittal, "
+        "lateral, yaw). Inputs the gains hold at 0 are left out.",
+        "",
+        "| robot | target | inputs | per-step error | r (sag., lat., yaw) |",
+        "|---|---|---|---|---|",
+    ]
+    for robot, r in robots.items():
+        for target, inputs in r["inputs"].items():
+            lines.append(f"| {robot} | {target} | none (hybrid) | {_short(inputs['hybrid'])} | |")
+            lines.append(f"| {robot} | {target} | all | {_short(inputs['with_all'])} | |")
+            for name, err in inputs["alone"].items():
+                rs = ", ".join(f"{v:+.2f}" for v in inputs["correlation"][name].values())
+                lines.append(f"| {robot} | {target} | {name} | {_short(err)} | {rs} |")
+    plan = fb["planning"]["summary"]
+    lines += [
+        "",
+        f"Planning with feedback on, |g|_1 up to {fb['command_limit']:g} (open loop: "
+        "0.6), the same targets as above; a fall is a miss:",
+        "",
+        "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | steps (median) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for robot, methods in plan.items():
+        for method, r in methods.items():
+            lines.append(
+                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
+                f"{100 * r['hit_share_standing']:.0f} % | "
+                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
+                f"{r['steps_median']:.0f} |"
+            )
+    return lines
+
+
+def _short(s: dict[str, float]) -> str:
+    return f"{s['position_mean_cm']:.2f} cm, {s['yaw_mean_deg']:.2f}°"
 
 
 def _detection(m: dict) -> list[str]:

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from stepcast.atomic import atomic_directory, write_json
 from stepcast.gait.cpg import LEGS
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
-from stepcast.plan.footstep_model import FootstepModel
+from stepcast.plan.footstep_model import COMMAND_LIMIT, FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
 from stepcast.pool import pool_map, worker_pool
 from stepcast.predict.base import Predictor
@@ -72,6 +72,9 @@ def evaluate_planning(
     seed: int,
     workers: int = 2,
     config: PlannerConfig | None = None,
+    individuals: dict[str, Individual] | None = None,
+    methods: tuple[str, ...] = METHODS,
+    command_limit: float = COMMAND_LIMIT,
 ) -> list[dict[str, object]]:
     """Every method on the same ``n_targets`` random targets for each robot; the same rows for
     any number of ``workers``.
@@ -80,11 +83,15 @@ def evaluate_planning(
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
         config: the planners' settings (``PlannerConfig()`` when None); the naive controller has
             none.
+        individuals: per robot, the individual that walks (``load_individual`` of the name when
+            None): a gait with feedback walks with it.
+        methods: which of ``METHODS`` to walk.
+        command_limit: the planners' largest |g|_1 (``footstep_model.COMMAND_LIMIT``).
 
     Returns:
         One row per walk (robot, method, target, steps, errors [m, rad], hit, fell).
     """
-    jobs = planning_jobs(predictors, n_targets, seed, config)
+    jobs = planning_jobs(predictors, n_targets, seed, config, individuals, methods, command_limit)
     try:
         with worker_pool(workers) as pool:  # forked now: the workers inherit ``_shared``
             results = pool_map(pool, _walks, jobs)
@@ -98,6 +105,9 @@ def planning_jobs(
     n_targets: int,
     seed: int,
     config: PlannerConfig | None = None,
+    individuals: dict[str, Individual] | None = None,
+    methods: tuple[str, ...] = METHODS,
+    command_limit: float = COMMAND_LIMIT,
 ) -> list[tuple]:
     """The evaluation's jobs for ``_walks``, each planner built once and each robot settled once
     (in ``_shared``, which the jobs need in the process that runs them)."""
@@ -105,15 +115,19 @@ def planning_jobs(
     jobs = []
     _shared.clear()
     for robot, preds in predictors.items():
-        individual = load_individual(robot)
+        individual = (individuals or {}).get(robot) or load_individual(robot)
         _shared[robot] = Walker(individual)  # each walk clones it, with its own noise
         for method, predictor in zip(
             METHODS, (preds["learned"], preds["kinematic"], None), strict=True
         ):
+            if method not in methods:
+                continue
             _shared[robot, method] = (
                 None
                 if predictor is None
-                else FootstepPlanner(FootstepModel(predictor, individual.gait), config)
+                else FootstepPlanner(
+                    FootstepModel(predictor, individual.gait, command_limit), config
+                )
             )
             for lo in range(0, n_targets, TARGETS_PER_JOB):
                 hi = min(n_targets, lo + TARGETS_PER_JOB)

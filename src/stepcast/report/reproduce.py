@@ -53,6 +53,12 @@ METRICS_FORMAT = "stepcast-metrics/1"
 #: The learned model the planners use, for the target they need (the closed loop steps from where
 #: each foot landed): the best shipped model for dead reckoning (docs/predictors.md).
 PLANNING_MODEL = ("hybrid", "footprint")
+#: The planners' |g|_1 cap with feedback on, chosen from planned walks on tuning seeds
+#: (``benchmarks/planning_hits.py --feedback``, docs/gait.md).
+FEEDBACK_COMMAND_LIMIT = 0.6
+#: Fields of ``ReproduceConfig`` that ``metrics["config"]`` leaves out (``metrics["feedback"]``).
+_FEEDBACK_CONFIG = ("feedback", "feedback_command_limit")
+FEEDBACK_SUFFIX = "feedback"  # sessions and models with feedback: ``<robot>-feedback-...``
 
 
 def available_cores() -> int:
@@ -72,8 +78,17 @@ class ReproduceConfig:
     learning_sizes: tuple[int, ...] = (20, 50, 100, 200, 500, 1000)
     planning_targets: int = 100  # random targets per robot for the footstep planner
     workers: int = dataclasses.field(default_factory=available_cores)  # processes to use
+    #: also walk every robot with trunk-attitude feedback (the shipped gains) and report it beside
+    #: the open loop; its settings are in ``metrics["feedback"]``, not in ``metrics["config"]``
+    feedback: bool = True
+    #: the planners' largest |g|_1 with feedback on (open loop: ``COMMAND_LIMIT``)
+    feedback_command_limit: float = FEEDBACK_COMMAND_LIMIT
 
     def __post_init__(self) -> None:
+        if not 0 < self.feedback_command_limit <= 3:
+            raise InvalidConfigError(
+                f"feedback_command_limit={self.feedback_command_limit}; valid: more than 0, at most 3"
+            )
         if not 0 < self.minutes <= 60:
             raise InvalidConfigError(f"minutes={self.minutes}; valid: more than 0, at most 60")
         if len(self.robots) < 1:
@@ -136,6 +151,15 @@ class Planning:
 
 
 @dataclass(frozen=True)
+class Feedback:
+    """The robots walked with trunk-attitude feedback beside the open loop (``metrics["feedback"]``)."""
+
+    metrics: dict[str, object]
+    steps: pd.DataFrame  # the usable steps with feedback on
+    planning: Planning  # the planners with feedback on
+
+
+@dataclass(frozen=True)
 class Results:
     """Everything one run of ``reproduce`` found; ``metrics`` is what ``metrics.json`` holds."""
 
@@ -146,6 +170,7 @@ class Results:
     experiments: Experiments
     planning: Planning
     times: dict[str, float]  # [s] per stage
+    feedback: Feedback | None = None  # with ``config.feedback``
 
 
 class _Stages:
@@ -164,22 +189,33 @@ class _Stages:
         return result
 
 
-def _simulate_one(robot: str, minutes: float, seed: int, out: str) -> str:
+def with_feedback(individual: Individual) -> Individual:
+    """The individual walking with the shipped trunk-attitude feedback."""
+    return dataclasses.replace(individual, gait=individual.gait.with_feedback())
+
+
+def _simulate_one(robot: str, minutes: float, seed: int, out: str, feedback: bool) -> str:
     from stepcast.sim.session import walk_session
 
-    walk_session(load_individual(robot), minutes, seed, Path(out))
+    individual = load_individual(robot)
+    walk_session(with_feedback(individual) if feedback else individual, minutes, seed, Path(out))
     return out
 
 
-def simulate_sessions(config: ReproduceConfig, folder: Path) -> list[Path]:
-    """One session per robot, in parallel processes."""
-    names = [f"{robot}-{config.seed}" for robot in config.robots]
-    with worker_pool(min(config.workers, len(names))) as pool:
+def simulate_sessions(config: ReproduceConfig, folder: Path) -> tuple[list[Path], list[Path]]:
+    """One session per robot, and one more with feedback (``config.feedback``), in parallel
+    processes; returns the open-loop and the feedback sessions."""
+    jobs = [(robot, False, f"{robot}-{config.seed}") for robot in config.robots]
+    if config.feedback:
+        jobs += [(r, True, f"{r}-{FEEDBACK_SUFFIX}-{config.seed}") for r in config.robots]
+    with worker_pool(min(config.workers, len(jobs))) as pool:
         futures = [
-            pool.submit(_simulate_one, robot, config.minutes, config.seed, str(folder / name))
-            for robot, name in zip(config.robots, names, strict=True)
+            pool.submit(_simulate_one, robot, config.minutes, config.seed, str(folder / name), fb)
+            for robot, fb, name in jobs
         ]
-        return [Path(p) for p in results(futures)]
+        paths = [Path(p) for p in results(futures)]
+    n = len(config.robots)
+    return paths[:n], paths[n:]
 
 
 def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, dict]]:
@@ -255,6 +291,74 @@ def run_planning(
     return Planning(summarise_planning(rows), rows)
 
 
+PLANNERS = ("planner, learned model", "planner, kinematic model")  # walked with feedback on
+
+
+def _walked(directory: Path) -> dict[str, object]:
+    from stepcast.sim.session import read_metadata
+
+    summary = read_metadata(directory)["summary"]
+    return {k: summary[k] for k in ("simulated_seconds", "steps", "falls", "stumbles")}
+
+
+def run_feedback(
+    open_steps: pd.DataFrame,
+    feedback_steps: pd.DataFrame,
+    sessions: tuple[list[Path], list[Path]],
+    individuals: dict[str, Individual],
+    config: ReproduceConfig,
+    models_folder: Path,
+) -> Feedback:
+    """Open loop and feedback side by side, per robot: falls, every predictor's per-step error
+    and 5-s drift, which feedback inputs matter, and the planners walked with feedback on (their
+    learned model fitted on the feedback steps, saved as ``<robot>-feedback-footprint.json``)."""
+    from stepcast.report.feedback import compare_predictors, feedback_inputs
+    from stepcast.report.planning import evaluate_planning, summarise_planning
+
+    walkers = {robot: with_feedback(ind) for robot, ind in individuals.items()}
+    per_robot: dict[str, object] = {}
+    for robot, open_dir, fb_dir in zip(config.robots, *sessions, strict=True):
+        mine_open = open_steps[open_steps["robot"] == robot]
+        mine_fb = feedback_steps[feedback_steps["robot"] == robot]
+        per_robot[robot] = {
+            "walked": {"open_loop": _walked(open_dir), "feedback": _walked(fb_dir)},
+            "predictors": {
+                "open_loop": compare_predictors(mine_open, individuals[robot].gait),
+                "feedback": compare_predictors(mine_fb, walkers[robot].gait),
+            },
+            "inputs": {
+                target: feedback_inputs(mine_fb, walkers[robot].gait, target)
+                for target in ("paper", "footprint")
+            },
+        }
+    model, target = PLANNING_MODEL
+    predictors = {}
+    for robot, walker in walkers.items():
+        fitted = fit_predictor(feedback_steps, walker, model=model, target=target)
+        fitted.save(models_folder / f"{robot}-{FEEDBACK_SUFFIX}-{target}.json")
+        predictors[robot] = {
+            "learned": fitted.predictor,
+            "kinematic": KinematicPredictor(walker.gait),
+        }
+    rows = evaluate_planning(
+        predictors,
+        config.planning_targets,
+        config.seed,
+        config.workers,
+        individuals=walkers,
+        methods=PLANNERS,
+        command_limit=config.feedback_command_limit,
+    )
+    metrics = {
+        "gains": next(iter(walkers.values())).gait.feedback_gains,
+        "command_limit": config.feedback_command_limit,
+        "robots": per_robot,
+        "planning": {"summary": summarise_planning(rows)},
+    }
+    usable = feedback_steps
+    return Feedback(metrics, usable, Planning(summarise_planning(rows), rows))
+
+
 def _jsonable(value: object) -> object:
     """JSON keys are strings (the learning curve's are step counts)."""
     if isinstance(value, dict):
@@ -283,10 +387,18 @@ def reproduce(
     # (same numbers) and kept an interrupt waiting while its threads spun on a loaded machine
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
         (tmp / "sessions").mkdir()
-        directories = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
+        sessions = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
+        directories = sessions[0]
         all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
         write_table(all_steps, tmp / "steps.parquet")
         steps = usable_steps(all_steps)
+        feedback_steps = None
+        if config.feedback:
+            all_fb, detection_fb = stages.run(
+                "steps, feedback", lambda: extract_sessions(sessions[1])
+            )
+            write_table(all_fb, tmp / "steps-feedback.parquet")
+            feedback_steps = usable_steps(all_fb)
         rng = np.random.default_rng(config.seed)
 
         def fit() -> dict[str, FittedModel]:
@@ -311,21 +423,38 @@ def reproduce(
         experiments = stages.run("experiments", lambda: run_experiments(steps, gaits, config, rng))
         planning = stages.run("planning", lambda: run_planning(footprint_models, gaits, config))
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
+        feedback = None
+        if feedback_steps is not None:
+            feedback = stages.run(
+                "feedback",
+                lambda: run_feedback(
+                    steps, feedback_steps, sessions, individuals, config, tmp / "models"
+                ),
+            )
+            feedback.metrics["detection"] = detection_fb
+            write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
         counts = {robot: int((steps["robot"] == robot).sum()) for robot in config.robots}
         metrics = _jsonable(
             {
                 "format": METRICS_FORMAT,
                 # the figures are the same for any number of workers, so it is not recorded
-                "config": {k: v for k, v in dataclasses.asdict(config).items() if k != "workers"},
+                "config": {
+                    k: v
+                    for k, v in dataclasses.asdict(config).items()
+                    if k != "workers" and k not in _FEEDBACK_CONFIG
+                },
                 "stepcast": __version__,
                 "steps": {"detected": len(all_steps), "usable": len(steps), "per_robot": counts},
                 "detection": detection,
                 **experiments.metrics(),
                 "planning": {"summary": planning.summary},
+                **({"feedback": feedback.metrics} if feedback is not None else {}),
             }
         )
         write_json(tmp / "metrics.json", metrics)
-        results = Results(config, metrics, steps, gaits, experiments, planning, stages.times)
+        results = Results(
+            config, metrics, steps, gaits, experiments, planning, stages.times, feedback
+        )
         stages.run("figures", lambda: write_figures(tmp / "figures", results))
         stages.times["total"] = time.perf_counter() - total_start
         write_report(tmp, results)

@@ -29,6 +29,7 @@ from stepcast.atomic import atomic_directory, signed_table, write_json, write_ta
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
 from stepcast.gait.cpg import LEGS
+from stepcast.gait.feedback import TERMS as FEEDBACK_TERMS
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.mocap.c3d import C3dStream, read_c3d
@@ -49,6 +50,7 @@ METADATA = "session.json"
 C3D = "session.c3d"
 BAG = "session.gait.bag"  # with --bag: the gait log as a ROS 2 bag (mocap.robot_log.BagWriter)
 MAX_MINUTES = 600.0
+IMU_STREAM = 1  # the IMU's generator is np.random.default_rng([seed, IMU_STREAM])
 DEFAULT_CAPTURE = CaptureConfig()
 JOINT_COLUMNS = [f"{leg}_{joint}" for leg in LEGS for joint in JOINT_NAMES]
 
@@ -81,6 +83,9 @@ def gait_log_table(rec: SessionRecord) -> pd.DataFrame:
         columns[f"meas_{name}"] = rec.joints_measured[:, i]
     columns["valid"] = rec.valid
     columns["fallen"] = rec.fallen
+    if rec.feedback.shape[1]:  # a gait with trunk-attitude feedback: every term, every tick
+        for i, name in enumerate(FEEDBACK_TERMS):
+            columns[name] = rec.feedback[:, i]
     return pd.DataFrame(columns)
 
 
@@ -183,7 +188,9 @@ def walk_session(
 
     The files are written as the session is simulated (``simulator.session_chunks``), so memory
     stays flat in its length. The seed's generator draws the commands first, then the capture's
-    noise and occlusions. ``capture=None`` writes no C3D file.
+    noise and occlusions. ``capture=None`` writes no C3D file. A gait with trunk-attitude feedback
+    draws its IMU's bias and noise from a generator of its own (``IMU_STREAM``), so that its
+    commands and capture are those of the open-loop session of the same seed.
     """
     if not (
         isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES
@@ -211,7 +218,10 @@ def walk_session(
         bag_writer = BagWriter(tmp / BAG, list(JOINT_COLUMNS), bag_clock_offset) if bag else None
         c3d = C3dStream(tmp / C3D, n_frames, sim.capture_rate) if stream is not None else None
         try:
-            for piece in session_chunks(individual, commands, sim, progress=progress):
+            imu_rng = np.random.default_rng([seed, IMU_STREAM])
+            for piece in session_chunks(
+                individual, commands, sim, progress=progress, imu_rng=imu_rng
+            ):
                 start = round(piece.time[0] / sim.gait_dt) - 1
                 body_weight = piece.body_weight
                 gait_log.add(gait_log_table(piece))

@@ -23,8 +23,10 @@ from numpy.typing import NDArray
 from stepcast.errors import InvalidConfigError, PhysicsError
 from stepcast.gait.control import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
 from stepcast.gait.cpg import LEGS, support_leg
+from stepcast.gait.feedback import TERMS, AttitudeFeedback
 from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.robot.individuals import Individual
+from stepcast.sim.imu import Imu
 from stepcast.sim.mjcf import DataGather, ModelIndex, load_model, matrix_quaternions
 
 GRAVITY = 9.81  # [m/s^2]
@@ -57,6 +59,11 @@ class SimulationConfig:
     start_time: float = 0.3  # after settling, the gait's rhythm ramps in over this time [s]
     contact_threshold: float = 0.05  # a foot is in contact above this share of body weight [1]
     capture_rate: float = 100.0  # motion-capture sampling of the marker sites [Hz]
+    # the IMU of a gait with trunk-attitude feedback (``imu.Imu``); unused by an open-loop gait
+    imu_latency: float = 0.02  # bus and attitude filter [s], a whole number of gait ticks
+    imu_noise: float = math.radians(0.3)  # attitude noise, standard deviation [rad]
+    imu_rate_noise: float = math.radians(1.0)  # gyro noise, standard deviation [rad/s]
+    imu_bias: float = math.radians(0.5)  # attitude bias, drawn per start, standard deviation [rad]
 
     def __post_init__(self) -> None:
         if not (0 < self.physics_dt <= 0.01):
@@ -83,11 +90,25 @@ class SimulationConfig:
             )
         if self.settle_time < 0 or self.start_time < 0:
             raise InvalidConfigError("settle_time and start_time must not be negative [s]")
+        ticks = self.imu_latency / self.gait_dt
+        if not (0 <= self.imu_latency <= 0.2 and abs(ticks - round(ticks)) < 1e-9):
+            raise InvalidConfigError(
+                f"imu_latency={self.imu_latency:g} s; valid: 0 to 0.2 s in whole gait ticks "
+                f"({self.gait_dt:g} s)"
+            )
+        for name in ("imu_noise", "imu_rate_noise", "imu_bias"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 <= value <= 0.5):
+                raise InvalidConfigError(f"{name}={value!r}; valid: 0 to 0.5 [rad, rad/s]")
 
     @property
     def warmup_ticks(self) -> int:
         """Ticks of settling and gait start after each (re)start; their data are not valid."""
         return round((self.settle_time + self.start_time) / self.gait_dt)
+
+    @property
+    def imu_latency_ticks(self) -> int:
+        return round(self.imu_latency / self.gait_dt)
 
     @property
     def substeps(self) -> int:
@@ -129,6 +150,9 @@ class SessionRecord:
     marker_time: NDArray[np.float64]  # (n_frames,) [s], frame j at (j + 1) / capture_rate
     fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
     valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
+    #: (n, len(gait.feedback.TERMS)) the IMU's readings and the feedback's corrections of each
+    #: tick, for a gait with trunk-attitude feedback; (n, 0) for an open-loop gait
+    feedback: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
     falls: list[float] = field(default_factory=list)  # fall times [s]
     stumbles: list[float] = field(default_factory=list)  # recovered stumbles: start times [s]
     body_weight: float = 0.0  # [N]
@@ -198,7 +222,12 @@ class Body:
     actuators' set-points and steps the physics for one gait period (in capture chunks).
     """
 
-    def __init__(self, individual: Individual, sim: SimulationConfig) -> None:
+    def __init__(
+        self,
+        individual: Individual,
+        sim: SimulationConfig,
+        imu_rng: np.random.Generator | None = None,
+    ) -> None:
         mujoco.set_mju_user_warning(_keep_warning)
         self.sim = sim
         self.model = load_model(individual, sim.physics_dt)
@@ -214,9 +243,21 @@ class Body:
         self.chunk = sim.substeps // self.chunks
         self.fall_z = sim.fall_height * float(self.qpos_standing[2])
         self.cos_fall = math.cos(sim.fall_tilt)
+        #: the gait's trunk-attitude feedback and its IMU, when the gait has feedback gains
+        self.feedback: AttitudeFeedback | None = None
+        self.imu: Imu | None = None
+        if individual.gait.feedback:
+            self.feedback = AttitudeFeedback(individual.gait.feedback_gains, sim.gait_dt)
+            self.imu = Imu(
+                sim.imu_latency_ticks,
+                sim.imu_noise,
+                sim.imu_rate_noise,
+                sim.imu_bias,
+                imu_rng if imu_rng is not None else np.random.default_rng(0),
+            )
         self._bind()
 
-    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat")
+    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat", "_omega", "_corrected")
 
     def _bind(self) -> None:
         """The per-tick work's views into the data and scratch, bound once (MuJoCo never moves
@@ -227,6 +268,8 @@ class Body:
         self._ctrl = self.data.ctrl[actuators[0] : actuators[0] + 12] if contiguous else None
         self.trunk_xpos = self.data.xpos[self.index.trunk_body]  # (3,) view
         self.trunk_xmat = self.data.xmat[self.index.trunk_body]  # (9,) view
+        self._omega = self.data.qvel[3:6]  # the free joint's angular velocity, trunk frame
+        self._corrected = np.empty(12)
 
     def __getstate__(self) -> dict[str, object]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
@@ -239,6 +282,10 @@ class Body:
         """One gait tick toward joint ``targets`` (12,) [rad]; ``frames`` (chunks, n_markers, 3),
         if given, receives the marker sites after each capture chunk [m]."""
         model, data, move = self.model, self.data, self._move
+        if self.feedback is not None:  # the gait's correction from what the IMU reads now
+            self.feedback.update(*self.imu.read(self.trunk_xmat, self._omega))  # type: ignore[union-attr]
+            self.feedback.correct(targets, self._corrected)
+            targets = self._corrected
         # setpoint += clip(targets - setpoint, -max_move, max_move), without np.clip's overhead
         np.subtract(targets, self.setpoint, out=move)
         np.maximum(move, -self.max_move, out=move)
@@ -289,6 +336,9 @@ class Body:
         data.qpos[3:7] = heading
         mujoco.mj_forward(model, data)
         self.setpoint[:] = self.qpos_standing[self.index.servo_qpos]
+        if self.feedback is not None and self.imu is not None:
+            self.feedback.reset()
+            self.imu.reset()
 
 
 #: The row a session records each tick (``tick_gather``): columns of each quantity.
@@ -345,6 +395,7 @@ def _new_record(
         marker_time=np.arange(first_frame + 1, first_frame + n_frames + 1) / sim.capture_rate,
         fallen=np.zeros(n, dtype=bool),
         valid=np.ones(n, dtype=bool),
+        feedback=np.zeros((n, len(TERMS) if body.feedback is not None else 0)),
         body_weight=body.weight,
     )
 
@@ -386,6 +437,7 @@ def session_chunks(
     on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     frame_every: int = 1,
     chunk_seconds: float = CHUNK_SECONDS,
+    imu_rng: np.random.Generator | None = None,
 ) -> Iterator[SessionRecord]:
     """Walk ``individual`` through a command sequence, one command per gait tick, yielding the
     record in pieces of ``chunk_seconds`` as it is simulated, so that memory does not grow with
@@ -404,13 +456,15 @@ def session_chunks(
         progress: called as ``progress(done_ticks, n_ticks)`` about once per simulated second.
         on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
             it must not change the data.
+        imu_rng: the generator of the IMU's bias and noise, for a gait with feedback.
     """
     sim = sim or SimulationConfig()
     command_target = validate_command(command_target).reshape(-1, 3)
     n = len(command_target)
     gait = individual.gait
-    body = Body(individual, sim)
+    body = Body(individual, sim, imu_rng)
     model, data, index = body.model, body.data, body.index
+    feedback = body.feedback
     chunks, ticks_per_frame = sim.capture_schedule
     per_chunk = ticks_per_frame * max(1, round(chunk_seconds / sim.gait_dt / ticks_per_frame))
     every_tick = (chunks, ticks_per_frame) == (1, 1)  # a capture frame per tick: in the row
@@ -437,6 +491,7 @@ def session_chunks(
         frame = 0
         rows = np.empty((b - a, gather.size))  # what each tick records, in ``gather``'s order
         commanded = rec.joints_commanded
+        terms = rec.feedback
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
@@ -444,6 +499,8 @@ def session_chunks(
             frame += chunks if captured else 0
 
             commanded[j] = body.setpoint
+            if feedback is not None:
+                terms[j] = feedback.terms
             row = rows[j]
             gather(row)
             cos_tilt = row[TILT]
@@ -509,10 +566,13 @@ def simulate_session(
     progress: Callable[[int, int], None] | None = None,
     on_frame: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
     frame_every: int = 1,
+    imu_rng: np.random.Generator | None = None,
 ) -> SessionRecord:
     """The whole record of ``session_chunks`` (same arguments) at once, at the gait rate."""
     return concatenate_records(
-        session_chunks(individual, command_target, sim, progress, on_frame, frame_every)
+        session_chunks(
+            individual, command_target, sim, progress, on_frame, frame_every, imu_rng=imu_rng
+        )
     )
 
 

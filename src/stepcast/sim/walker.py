@@ -60,7 +60,9 @@ class Walker:
         self.sim = sim or SimulationConfig()
         self.rng = rng or np.random.default_rng(0)
         self.noise, self.yaw_noise = noise, yaw_noise  # [m], [rad]
-        self.body = Body(individual, self.sim)
+        # the IMU of a gait with feedback draws from a child of ``rng``: the capture noise's
+        # draws are those of the open loop
+        self.body = Body(individual, self.sim, self.rng.spawn(1)[0])
         self.threshold = self.sim.contact_threshold * self.body.weight  # [N]
         self.g = np.zeros(3)  # the rate-limited command of the last tick
         self.phase = 0.0  # [rad]
@@ -112,6 +114,8 @@ class Walker:
         model = self.body.model
         twin = copy.deepcopy(self, {id(model): model, id(self.rng): None})
         twin.rng = rng or np.random.default_rng(0)
+        if twin.body.imu is not None:
+            twin.body.imu.reseed(twin.rng.spawn(1)[0])
         return twin
 
     @property

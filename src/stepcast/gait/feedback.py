@@ -1,0 +1,112 @@
+"""Trunk-attitude feedback: the measured trunk roll and pitch fed back into the leg interface.
+
+The open-loop gait (paper, DESIGN 3) has no sensors; with the gains of ``GaitConfig`` that start
+``feedback_`` all at 0 (the default) this module is never used. With them set, the gait reads an
+attitude sensor (an IMU: fused trunk roll and pitch, and the gyro's rates) every tick and corrects
+the leg poses of both legs, as the KidSize gaits of today do (the NimbRo-OP gaits' fused-angle
+feedback; Allgeuer and Behnke, "Bipedal walking with corrective actions in the tilt phase space",
+2018). Per axis:
+
+    e  = deadband(angle - reference)            reference: running average of the angle since the
+                                                start, then over feedback_reference_time, so that
+                                                an IMU bias or a robot's own lean is not corrected
+    u  = e + rate_time * rate                   rate from the gyro [rad/s], rate_time in [s]
+    leg angle  += hip_gain * u                  both legs: moves the feet under the falling trunk
+                                                (in roll this is a lateral sway against the tilt)
+    foot angle += ankle_gain * u                both soles: tilts them against the tilt
+
+with roll corrections on the leg and foot roll and pitch corrections on the leg and foot pitch
+(``leg_interface.LEG_POSE_FIELDS``). Step timing is not changed. The four corrections are the
+feedback terms, which the gait log records (``TERMS``) so that a predictor may use them.
+
+Everything is plain floats, one tick at a time: the one loop over time calls it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: What one tick's feedback reports, in this order: the sensor's readings [rad, rad/s] and the
+#: four corrections of the leg pose [rad] (the same for both legs).
+TERMS: tuple[str, ...] = (
+    "imu_roll",
+    "imu_pitch",
+    "imu_roll_rate",
+    "imu_pitch_rate",
+    "fb_leg_roll",
+    "fb_foot_roll",
+    "fb_leg_pitch",
+    "fb_foot_pitch",
+)
+CORRECTIONS: tuple[str, ...] = TERMS[4:]
+
+# joint columns of one leg (leg_interface.JOINT_NAMES): hip roll, hip pitch, ankle pitch, ankle roll
+_HIP_ROLL, _HIP_PITCH, _ANKLE_PITCH, _ANKLE_ROLL = 1, 2, 4, 5
+
+
+def _deadband(x: float, width: float) -> float:
+    if x > width:
+        return x - width
+    if x < -width:
+        return x + width
+    return 0.0
+
+
+class AttitudeFeedback:
+    """The feedback law of one robot's gait, with its state (the reference and the last terms).
+
+    Args:
+        gains: the ``feedback_*`` fields of ``GaitConfig`` (``GaitConfig.feedback_gains``).
+        dt: the gait tick [s].
+    """
+
+    def __init__(self, gains: dict[str, float], dt: float) -> None:
+        self.hip_roll = gains["feedback_hip_roll"]
+        self.ankle_roll = gains["feedback_ankle_roll"]
+        self.rate_time_roll = gains["feedback_roll_rate_time"]
+        self.hip_pitch = gains["feedback_hip_pitch"]
+        self.ankle_pitch = gains["feedback_ankle_pitch"]
+        self.rate_time_pitch = gains["feedback_pitch_rate_time"]
+        self.deadband = gains["feedback_deadband"]
+        self.alpha = dt / max(gains["feedback_reference_time"], dt)  # reference's low-pass
+        self.terms = np.zeros(len(TERMS))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the reference (after a fall, or at a start): the next reading becomes it."""
+        self.reference = (0.0, 0.0)
+        self.readings = 0  # since the reset: the reference is their mean until it has 1 / alpha
+        self.terms[:] = 0.0
+
+    def update(self, roll: float, pitch: float, roll_rate: float, pitch_rate: float) -> None:
+        """One tick's corrections from the sensor's readings: trunk roll and pitch [rad] and their
+        rates [rad/s]; they are in ``terms`` afterwards."""
+        self.readings += 1
+        alpha = max(self.alpha, 1.0 / self.readings)
+        ref_roll, ref_pitch = self.reference
+        ref_roll += alpha * (roll - ref_roll)
+        ref_pitch += alpha * (pitch - ref_pitch)
+        self.reference = (ref_roll, ref_pitch)
+        u_roll = _deadband(roll - ref_roll, self.deadband) + self.rate_time_roll * roll_rate
+        u_pitch = _deadband(pitch - ref_pitch, self.deadband) + self.rate_time_pitch * pitch_rate
+        t = self.terms
+        t[0], t[1], t[2], t[3] = roll, pitch, roll_rate, pitch_rate
+        t[4] = self.hip_roll * u_roll
+        t[5] = self.ankle_roll * u_roll
+        t[6] = self.hip_pitch * u_pitch
+        t[7] = self.ankle_pitch * u_pitch
+
+    def correct(self, targets: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """``out`` = joint ``targets`` (12,) [rad] with the last corrections applied to both legs.
+
+        The leg interface is linear in the leg and foot angles (``leg_interface.leg_to_joints``):
+        the hip takes the leg angle, the ankle the foot angle less the leg angle.
+        """
+        leg_roll, foot_roll, leg_pitch, foot_pitch = self.terms[4:].tolist()
+        out[:] = targets
+        for base in (0, 6):
+            out[base + _HIP_ROLL] += leg_roll
+            out[base + _ANKLE_ROLL] += foot_roll - leg_roll
+            out[base + _HIP_PITCH] += leg_pitch
+            out[base + _ANKLE_PITCH] += foot_pitch - leg_pitch

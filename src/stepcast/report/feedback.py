@@ -1,0 +1,172 @@
+"""Prediction with trunk-attitude feedback on (issue 13): every predictor, and the feedback terms.
+
+Feedback moves where a foot lands for the same command: the gait corrects its leg and foot angles
+from the trunk's measured tilt (``gait.feedback``). A predictor of the command alone cannot see
+that; the steps of a session with feedback carry the corrections at the touch-down and their mean
+over the step (``mocap.steps.FEEDBACK_STEP_COLUMNS``). Here:
+
+- ``compare_predictors``: every model of the dead-reckoning comparison on its target, per-step
+  error and drift, cross-validated on contiguous time blocks as everywhere in the report;
+- ``feedback_inputs``: the hybrid model plus a linear term in the feedback inputs, all together
+  and each alone, and the correlation of the hybrid model's residual with each input: which inputs
+  matter.
+
+The terms are mirrored with the step (a right step's roll corrections negated, as its lateral and
+yaw), so that one coefficient serves both legs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from stepcast.errors import FitError
+from stepcast.gait.control import GaitConfig
+from stepcast.gait.cpg import RIGHT
+from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS
+from stepcast.predict.base import AXES, footstep_errors, unmirror
+from stepcast.predict.models import TermPredictor, target_values
+from stepcast.predict.odometry import cross_validated_drift, cross_validated_footsteps
+from stepcast.predict.validation import folds, step_arrays
+from stepcast.step_transform import step_transform
+
+#: The models compared with feedback on: those of the dead-reckoning comparison.
+COMPARED = (
+    ("kinematic", "paper"),
+    ("calibrated", "paper"),
+    ("scaled", "footprint"),
+    ("lines", "paper"),
+    ("linear", "footprint"),
+    ("hybrid", "paper"),
+    ("hybrid", "footprint"),
+)
+DRIFT_HORIZON = 5.0  # [s]
+FEEDBACK_MODEL = "hybrid + feedback"
+
+
+def _truth(steps: pd.DataFrame, target: str) -> NDArray[np.float64]:
+    """What a ``target``'s footsteps are measured against: p = T(q), or the footprint f."""
+    y = target_values(steps, target)
+    return step_transform(y) if target == "paper" else y
+
+
+def _summary(position: NDArray[np.float64], yaw: NDArray[np.float64]) -> dict[str, float]:
+    ok = np.isfinite(position) & np.isfinite(yaw)
+    return {
+        "steps": int(ok.sum()),
+        "position_mean_cm": float(100 * position[ok].mean()) if ok.any() else float("nan"),
+        "yaw_mean_deg": float(np.degrees(yaw[ok].mean())) if ok.any() else float("nan"),
+    }
+
+
+def compare_predictors(
+    steps: pd.DataFrame, gait: GaitConfig, models: Sequence[tuple[str, str]] = COMPARED
+) -> dict[str, dict[str, object]]:
+    """Per ``"model/target"``: its per-step error against its own target and its drift after
+    ``DRIFT_HORIZON`` of chained steps, both fitted on the other time blocks of the steps."""
+    steps = steps.reset_index(drop=True)
+    predicted, _ = cross_validated_footsteps(steps, gait, models)
+    drift = cross_validated_drift(steps, gait, models, (DRIFT_HORIZON,))
+    out: dict[str, dict[str, object]] = {}
+    for name, (p, target) in predicted.items():
+        position, yaw = footstep_errors(p, _truth(steps, target))
+        out[name] = {
+            "per_step": _summary(position, yaw),
+            "drift_5s": {
+                k: v for k, v in drift[name][f"{DRIFT_HORIZON:g}"].items() if k != "regions"
+            },
+        }
+    return out
+
+
+def feedback_features(steps: pd.DataFrame, names: Sequence[str]) -> NDArray[np.float64]:
+    """The named feedback inputs of every step (n, k), mirrored to a left step [rad]."""
+    missing = [n for n in names if n not in steps.columns]
+    if missing:
+        raise FitError(
+            f"the steps have no feedback input(s) {', '.join(missing)}: they come from a gait log "
+            "with trunk-attitude feedback (docs/gait.md)"
+        )
+    X = steps[list(names)].to_numpy(dtype=float)
+    right = (step_arrays(steps)[1] == RIGHT)[:, None]
+    roll = np.array(["roll" in n for n in names], dtype=bool)
+    return np.where(right & roll, -X, X)
+
+
+class FeedbackHybrid:
+    """The hybrid model of ``target`` plus, per axis, a linear term in feedback inputs, fitted by
+    least squares on the hybrid model's residual (both mirrored to a left step)."""
+
+    def __init__(self, gait: GaitConfig, target: str, names: Sequence[str]) -> None:
+        self.base = TermPredictor("hybrid", target, gait)
+        self.target = target
+        self.names = tuple(names)
+
+    def fit(self, steps: pd.DataFrame) -> FeedbackHybrid:
+        g, leg, _, _ = step_arrays(steps)
+        y = target_values(steps, self.target)
+        self.base.fit(g, leg, y)
+        keep = np.isfinite(y).all(axis=1)
+        residual = unmirror(y[keep] - self.base.predict_target(g[keep], leg[keep]), leg[keep])
+        X = np.column_stack([feedback_features(steps, self.names)[keep], np.ones(keep.sum())])
+        self.coef_ = np.linalg.lstsq(X, residual, rcond=None)[0]  # (k + 1, 3)
+        return self
+
+    def footsteps(self, steps: pd.DataFrame) -> NDArray[np.float64]:
+        g, leg, _, _ = step_arrays(steps)
+        X = np.column_stack([feedback_features(steps, self.names), np.ones(len(steps))])
+        y = self.base.predict_target(g, leg) + unmirror(X @ self.coef_, leg)
+        return step_transform(y) if self.target == "paper" else y
+
+
+def _cross_validated(steps: pd.DataFrame, gait: GaitConfig, target: str, names) -> dict:
+    p = np.full((len(steps), 3), np.nan)
+    for test in folds(steps, 4, "blocks", np.random.default_rng(0)):
+        train = np.setdiff1d(np.arange(len(steps)), test)
+        model = FeedbackHybrid(gait, target, names).fit(steps.iloc[train])
+        p[test] = model.footsteps(steps.iloc[test])
+    return _summary(*footstep_errors(p, _truth(steps, target)))
+
+
+def feedback_inputs(
+    steps: pd.DataFrame, gait: GaitConfig, target: str = "footprint"
+) -> dict[str, object]:
+    """Which feedback inputs matter for the footsteps of ``target``.
+
+    Returns:
+        ``hybrid``: the hybrid model's cross-validated per-step error; ``with_all``: with every
+        feedback input; ``alone``: per input, with that input only; ``correlation``: per input and
+        axis, Pearson's r of the hybrid model's residual (fitted on all steps) with the input.
+    """
+    steps = steps.reset_index(drop=True)
+    names = FEEDBACK_STEP_COLUMNS
+    hybrid = _cross_validated(steps, gait, target, ())
+    g, leg, _, _ = step_arrays(steps)
+    y = target_values(steps, target)
+    base = TermPredictor("hybrid", target, gait).fit(g, leg, y)
+    keep = np.isfinite(y).all(axis=1)
+    residual = unmirror(y[keep] - base.predict_target(g[keep], leg[keep]), leg[keep])
+    X = feedback_features(steps, names)[keep]
+    correlation = {
+        name: {
+            axis: float(np.corrcoef(X[:, j], residual[:, a])[0, 1])
+            if np.ptp(X[:, j]) > 0
+            else float("nan")
+            for a, axis in enumerate(AXES)
+        }
+        for j, name in enumerate(names)
+    }
+    varied = [name for j, name in enumerate(names) if np.ptp(X[:, j]) > 0]  # gains not 0
+    return {
+        "target": target,
+        "hybrid": hybrid,
+        "with_all": _cross_validated(steps, gait, target, varied),
+        "alone": {name: _cross_validated(steps, gait, target, (name,)) for name in varied},
+        "correlation": {name: correlation[name] for name in varied},
+    }
+
+
+__all__ = ["COMPARED", "FeedbackHybrid", "compare_predictors", "feedback_inputs"]
