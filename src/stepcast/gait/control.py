@@ -181,8 +181,9 @@ class GaitConfig:
         return dataclasses.replace(self, **gains)
 
     def without_feedback(self) -> GaitConfig:
-        """This gait open loop: every feedback gain 0."""
-        return dataclasses.replace(self, **{name: 0.0 for name in FEEDBACK_GAINS})
+        """This gait open loop: every feedback field at its default (the gains 0)."""
+        defaults = {f.name: f.default for f in fields(self) if f.name in FEEDBACK_FIELDS}
+        return dataclasses.replace(self, **defaults)
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)

@@ -298,7 +298,7 @@ def _walked(directory: Path) -> dict[str, object]:
     from stepcast.sim.session import read_metadata
 
     summary = read_metadata(directory)["summary"]
-    return {k: summary[k] for k in ("simulated_seconds", "steps", "falls", "stumbles")}
+    return {k: summary[k] for k in ("steps", "falls", "stumbles")}
 
 
 def run_feedback(
