@@ -2,6 +2,7 @@
 
     python benchmarks/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
                                        [--models results/models] [--set NAME=VALUE ...]
+                                       [--feedback] [--command-limit 0.6]
 
 The learned model is the one `stepcast reproduce` fitted for the planner
 (``results/models/<robot>-footprint.json``, the footprint target the planner needs); the
@@ -9,7 +10,10 @@ targets are drawn as in the report (0.5-2 m, any heading, either foot), from ``-
 method: hits, falls, other misses, steps, final error, and a 95 % Wilson interval of the hit share.
 Seed 1 is the report's; seed 11 chose the planner's tolerances. ``--set`` changes a field of
 ``PlannerConfig`` for both planners, for instance ``--set pair_tolerance=0.03`` (lengths in m,
-``place_yaw`` in degrees).
+``place_yaw`` in degrees). ``--feedback`` walks the robot with the shipped trunk-attitude
+feedback and plans with the model `stepcast reproduce` fitted on its feedback steps
+(``<robot>-feedback-footprint.json``); ``--command-limit`` is the planners' largest |g|_1 (the
+open loop's is 0.6; ``--feedback`` runs chose the feedback cap of ``reproduce``).
 """
 
 from __future__ import annotations
@@ -24,9 +28,10 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from stepcast.plan.footstep_model import COMMAND_LIMIT
 from stepcast.plan.planner import PlannerConfig
 from stepcast.predict import KinematicPredictor, load_model
-from stepcast.report.planning import evaluate_planning, summarise_planning
+from stepcast.report.planning import METHODS, evaluate_planning, summarise_planning
 from stepcast.robot.individuals import load_individual
 
 
@@ -45,6 +50,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--models", type=Path, default=Path("results/models"))
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--feedback", action="store_true")
+    parser.add_argument("--command-limit", type=float, default=COMMAND_LIMIT)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     args = parser.parse_args()
     fields = {f.name: f.type for f in dataclasses.fields(PlannerConfig)}
     changes = {}
@@ -62,17 +70,30 @@ def main() -> None:
             changes[name] = math.radians(changes[name])  # given in degrees
     config = PlannerConfig(**changes)
     individual = load_individual(args.robot)
+    name = f"{args.robot}-footprint.json"
+    if args.feedback:
+        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
+        name = f"{args.robot}-feedback-footprint.json"
     predictors = {
         args.robot: {
-            "learned": load_model(args.models / f"{args.robot}-footprint.json", individual.gait),
+            "learned": load_model(args.models / name, individual.gait),
             "kinematic": KinematicPredictor(individual.gait),
         }
     }
     start = time.perf_counter()
-    rows = evaluate_planning(predictors, args.targets, args.seed, config=config)
+    rows = evaluate_planning(
+        predictors,
+        args.targets,
+        args.seed,
+        config=config,
+        individuals={args.robot: individual},
+        methods=tuple(args.methods),
+        command_limit=args.command_limit,
+    )
     seconds = time.perf_counter() - start
     table = Table(
-        title=f"{args.robot}: {args.targets} targets, seed {args.seed}, {config} ({seconds:.0f} s)"
+        title=f"{args.robot}{' with feedback' if args.feedback else ''}: {args.targets} "
+        f"targets, seed {args.seed}, |g|_1 <= {args.command_limit:g}, {config} ({seconds:.0f} s)"
     )
     for column in ("method", "hits", "95 % interval", "falls", "other misses", "steps (mean)"):
         table.add_column(column)

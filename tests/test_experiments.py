@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -12,6 +13,7 @@ from stepcast.predict import KinematicPredictor
 from stepcast.predict.base import leg_angle_features, unmirror
 from stepcast.predict.validation import cross_validate, folds, step_arrays, usable_steps
 from stepcast.report.experiments import residual_correlations
+from stepcast.report.feedback import COMPARED
 from stepcast.report.reproduce import ReproduceConfig, reproduce
 
 
@@ -94,6 +96,8 @@ def test_reproduce_quick_writes_the_report(quick_results):
         "figures/fig9_working_spaces.png",
         "figures/planning.png",
         "planning.parquet",
+        "planning-feedback.parquet",
+        "steps-feedback.parquet",
     ):
         assert (out / name).is_file(), name
     assert json.loads((out / "metrics.json").read_text())["format"] == "stepcast-metrics/1"
@@ -143,6 +147,39 @@ def test_planning_evaluation_rows_and_summary(quick_results):
         s = summary[robot][method]
         assert s["hit_share"] == pytest.approx(walks["hit"].mean())
         assert s["falls"] == walks["fell"].sum()
+
+
+def test_feedback_beside_the_open_loop(quick_results):
+    """The feedback section: both modes per robot, its own sessions, models and planning walks,
+    and sessions whose gait log carries the feedback terms."""
+    out, metrics = quick_results
+    fb = metrics["feedback"]
+    assert fb["gains"] == GaitConfig().with_feedback().feedback_gains
+    for robot in ("ariane", "conny"):
+        r = fb["robots"][robot]
+        assert set(r["walked"]) == {"open_loop", "feedback"}
+        assert set(r["predictors"]["feedback"]) == {f"{m}/{t}" for m, t in COMPARED}
+        for inputs in r["inputs"].values():
+            assert inputs["alone"] and set(inputs["alone"]) == set(inputs["correlation"])
+        assert (out / "models" / f"{robot}-feedback-footprint.json").is_file()
+        log = pd.read_parquet(out / "sessions" / f"{robot}-feedback-3" / "session.gait.parquet")
+        assert {"imu_pitch", "fb_foot_pitch"} <= set(log.columns)
+    rows = pd.read_parquet(out / "planning-feedback.parquet")
+    assert len(rows) == 2 * 2 * 6  # robots x planners x targets
+    assert "## Trunk-attitude feedback beside the open loop" in (out / "report.md").read_text()
+
+
+def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path):
+    """Issue 13: with feedback off, metrics.json of the paper's experiments is the same, bit for
+    bit: everything but the feedback section."""
+    _, metrics = quick_results
+    off = reproduce(
+        tmp_path / "off", dataclasses.replace(ReproduceConfig.quick(seed=3), feedback=False)
+    )
+    assert "feedback" not in off.metrics
+    assert json.dumps(off.metrics) == json.dumps(
+        {k: v for k, v in metrics.items() if k != "feedback"}
+    )
 
 
 def test_fit_and_predict_cli(quick_results, tmp_path, capsys):
