@@ -44,6 +44,30 @@ def test_same_seed_gives_identical_files(session_dir, tmp_path):
         assert (again / name).read_bytes() == (session_dir / name).read_bytes(), name
 
 
+def test_walk_with_feedback_logs_its_terms_and_the_same_commands(session_dir, tmp_path):
+    """--feedback walks the same commands and capture noise as the open loop, with the gait's
+    feedback gains in the metadata and every feedback term in the gait log; steps read them."""
+    from stepcast.gait.control import GaitConfig
+    from stepcast.gait.feedback import TERMS
+    from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS
+
+    out = tmp_path / "fb"
+    argv = ["walk", "--robot", "ariane", "--minutes", "0.25", "--seed", "3", "--out", str(out)]
+    assert main([*argv, "--feedback"]) == 0
+    log, open_log = pd.read_parquet(out / GAIT_LOG), pd.read_parquet(session_dir / GAIT_LOG)
+    assert set(TERMS) <= set(log.columns) and not set(TERMS) & set(open_log.columns)
+    cols = ["target_sagittal", "target_lateral", "target_turn"]
+    pd.testing.assert_frame_equal(log[cols], open_log[cols])
+    assert not log["cmd_left_ankle_pitch"].equals(open_log["cmd_left_ankle_pitch"])
+    gait = json.loads((out / METADATA).read_text())["robot"]["gait"]
+    assert GaitConfig.from_dict(gait) == GaitConfig().with_feedback()
+    steps = tmp_path / "steps.parquet"
+    assert main(["steps", str(out), "--out", str(steps)]) == 0
+    table = pd.read_parquet(steps)
+    assert set(FEEDBACK_STEP_COLUMNS) <= set(table.columns)
+    assert table["fb_foot_pitch"].abs().max() > 0
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

@@ -35,6 +35,7 @@ GAINS = {
     "feedback_deadband": 0.01,
     "feedback_reference_time": 0.5,
 }
+LAW = {**GaitConfig().feedback_gains, **GAINS}  # every field the law reads
 
 
 def with_gains(gains=None):
@@ -57,7 +58,7 @@ def test_the_default_gait_is_open_loop_and_feedback_is_a_config_change():
 
 
 def test_the_feedback_law_closed_form():
-    fb = AttitudeFeedback(GAINS, 0.01)
+    fb = AttitudeFeedback(LAW, 0.01)
     fb.update(0.02, 0.10, 0.0, 0.0)  # the first reading is the reference: no error
     assert fb.terms[4:].tolist() == [0.0, 0.0, 0.0, 0.0]
     fb.update(0.06, 0.04, 0.3, -0.2)
@@ -70,7 +71,25 @@ def test_the_feedback_law_closed_form():
     np.testing.assert_allclose(fb.terms[4:], expected, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(fb.terms[:4], [0.06, 0.04, 0.3, -0.2])
     fb.reset()
-    assert fb.readings == 0 and not fb.terms.any()
+    assert fb.readings == [0] and not fb.terms.any()
+
+
+def test_with_phase_bins_the_robot_s_own_sway_is_not_corrected():
+    """A sway that repeats every gait cycle is the reference, bin by bin: once learnt, it gives no
+    correction; a tilt on top of it does."""
+    fb = AttitudeFeedback(
+        {**LAW, "feedback_phase_bins": 16, "feedback_deadband": 0.0, "feedback_reference_time": 4},
+        0.01,
+    )
+    phases = np.linspace(-math.pi, math.pi, 64, endpoint=False)
+    for _ in range(100):  # 100 cycles, each visiting every bin 4 times at the same phases
+        for phi in phases:
+            fb.update(0.05 * math.sin(phi), 0.03 * math.cos(phi), 0.2 * math.cos(phi), 0.0, phi)
+    assert np.abs(fb.terms[4:]).max() < 2e-3  # the bins' spread: 4 phases each
+    phi = phases[10]
+    fb.update(0.05 * math.sin(phi) + 0.1, 0.03 * math.cos(phi), 0.2 * math.cos(phi), 0.0, phi)
+    # hip_roll x the tilt, less the share the reference takes at once: 16 x 0.01 s / 4 s
+    assert fb.terms[4] == pytest.approx(-0.1 * 0.1 * (1 - 0.04), rel=0.02)
 
 
 def test_the_correction_is_the_leg_interface_of_the_corrected_leg_pose():
@@ -78,7 +97,7 @@ def test_the_correction_is_the_leg_interface_of_the_corrected_leg_pose():
     foot angles carry them (the interface is linear in those angles)."""
     rng = np.random.default_rng(3)
     gait = GaitConfig()
-    fb = AttitudeFeedback(GAINS, 0.01)
+    fb = AttitudeFeedback(LAW, 0.01)
     fb.update(0.0, 0.0, 0.0, 0.0)
     for _ in range(20):
         fb.update(*rng.normal(0, 0.1, 4))

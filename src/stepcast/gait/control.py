@@ -42,6 +42,7 @@ FEEDBACK_FIELDS: tuple[str, ...] = (
     "feedback_pitch_rate_time",
     "feedback_deadband",
     "feedback_reference_time",
+    "feedback_phase_bins",
 )
 #: The feedback stepcast ships (``GaitConfig.with_feedback``), tuned by measurement on the tuning
 #: seeds 101-104 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``).
@@ -108,6 +109,8 @@ class GaitConfig:
     feedback_deadband: float = 0.0
     #: time constant of the reference attitude, a running average of the measured one [s]
     feedback_reference_time: float = 2.0
+    #: the reference per this many bins of the gait cycle (1: one for the whole cycle) [1]
+    feedback_phase_bins: float = 1.0
 
     def __post_init__(self) -> None:
         limits = {
@@ -131,6 +134,7 @@ class GaitConfig:
             "feedback_pitch_rate_time": (0.0, 0.5),
             "feedback_deadband": (0.0, 0.2),
             "feedback_reference_time": (0.1, 60.0),
+            "feedback_phase_bins": (1.0, 64.0),
         }
         for name, (low, high) in limits.items():
             value = getattr(self, name)

@@ -24,8 +24,12 @@ Everything is plain floats, one tick at a time: the one loop over time calls it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
+
+from stepcast.geometry import TAU
 
 #: What one tick's feedback reports, in this order: the sensor's readings [rad, rad/s] and the
 #: four corrections of the leg pose [rad] (the same for both legs).
@@ -69,27 +73,41 @@ class AttitudeFeedback:
         self.ankle_pitch = gains["feedback_ankle_pitch"]
         self.rate_time_pitch = gains["feedback_pitch_rate_time"]
         self.deadband = gains["feedback_deadband"]
-        self.alpha = dt / max(gains["feedback_reference_time"], dt)  # reference's low-pass
+        self.bins = max(1, round(gains["feedback_phase_bins"]))
+        # each phase bin is visited once in ``bins`` ticks, on average: its low-pass is faster
+        self.alpha = min(1.0, self.bins * dt / max(gains["feedback_reference_time"], dt))
         self.terms = np.zeros(len(TERMS))
         self.reset()
 
     def reset(self) -> None:
-        """Forget the reference (after a fall, or at a start): the next reading becomes it."""
-        self.reference = (0.0, 0.0)
-        self.readings = 0  # since the reset: the reference is their mean until it has 1 / alpha
+        """Forget the reference (after a fall, or at a start): the next readings make it."""
+        #: per phase bin: the usual roll, pitch, roll rate, pitch rate there, and readings so far
+        self.reference = [[0.0, 0.0, 0.0, 0.0] for _ in range(self.bins)]
+        self.readings = [0] * self.bins
         self.terms[:] = 0.0
 
-    def update(self, roll: float, pitch: float, roll_rate: float, pitch_rate: float) -> None:
+    def update(
+        self, roll: float, pitch: float, roll_rate: float, pitch_rate: float, phase: float = 0.0
+    ) -> None:
         """One tick's corrections from the sensor's readings: trunk roll and pitch [rad] and their
-        rates [rad/s]; they are in ``terms`` afterwards."""
-        self.readings += 1
-        alpha = max(self.alpha, 1.0 / self.readings)
-        ref_roll, ref_pitch = self.reference
-        ref_roll += alpha * (roll - ref_roll)
-        ref_pitch += alpha * (pitch - ref_pitch)
-        self.reference = (ref_roll, ref_pitch)
-        u_roll = _deadband(roll - ref_roll, self.deadband) + self.rate_time_roll * roll_rate
-        u_pitch = _deadband(pitch - ref_pitch, self.deadband) + self.rate_time_pitch * pitch_rate
+        rates [rad/s], at gait ``phase`` [rad]; they are in ``terms`` afterwards.
+
+        With ``feedback_phase_bins`` > 1 the reference is the usual attitude and rate at this part
+        of the gait cycle: the feedback corrects departures from the robot's own sway, not the sway.
+        """
+        k = int((phase + math.pi) * self.bins / TAU) % self.bins
+        self.readings[k] += 1
+        alpha = max(self.alpha, 1.0 / self.readings[k])
+        ref = self.reference[k]
+        ref[0] += alpha * (roll - ref[0])
+        ref[1] += alpha * (pitch - ref[1])
+        rate_roll, rate_pitch = roll_rate, pitch_rate
+        if self.bins > 1:  # rates about the usual ones too
+            ref[2] += alpha * (roll_rate - ref[2])
+            ref[3] += alpha * (pitch_rate - ref[3])
+            rate_roll, rate_pitch = roll_rate - ref[2], pitch_rate - ref[3]
+        u_roll = _deadband(roll - ref[0], self.deadband) + self.rate_time_roll * rate_roll
+        u_pitch = _deadband(pitch - ref[1], self.deadband) + self.rate_time_pitch * rate_pitch
         t = self.terms
         t[0], t[1], t[2], t[3] = roll, pitch, roll_rate, pitch_rate
         t[4] = self.hip_roll * u_roll

@@ -278,12 +278,18 @@ class Body:
         self.__dict__.update(state)
         self._bind()
 
-    def tick(self, targets: NDArray[np.float64], frames: NDArray[np.float64] | None = None) -> None:
-        """One gait tick toward joint ``targets`` (12,) [rad]; ``frames`` (chunks, n_markers, 3),
-        if given, receives the marker sites after each capture chunk [m]."""
+    def tick(
+        self,
+        targets: NDArray[np.float64],
+        frames: NDArray[np.float64] | None = None,
+        phase: float = 0.0,
+    ) -> None:
+        """One gait tick toward joint ``targets`` (12,) [rad] at gait ``phase`` [rad]; ``frames``
+        (chunks, n_markers, 3), if given, receives the marker sites after each capture chunk [m]."""
         model, data, move = self.model, self.data, self._move
         if self.feedback is not None:  # the gait's correction from what the IMU reads now
-            self.feedback.update(*self.imu.read(self.trunk_xmat, self._omega))  # type: ignore[union-attr]
+            reading = self.imu.read(self.trunk_xmat, self._omega)  # type: ignore[union-attr]
+            self.feedback.update(*reading, phase)
             self.feedback.correct(targets, self._corrected)
             targets = self._corrected
         # setpoint += clip(targets - setpoint, -max_move, max_move), without np.clip's overhead
@@ -492,10 +498,13 @@ def session_chunks(
         rows = np.empty((b - a, gather.size))  # what each tick records, in ``gather``'s order
         commanded = rec.joints_commanded
         terms = rec.feedback
+        phases = rec.phase.tolist()
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
-            body.tick(targets[j], markers[frame : frame + chunks] if captured else None)
+            body.tick(
+                targets[j], markers[frame : frame + chunks] if captured else None, phases[j]
+            )
             frame += chunks if captured else 0
 
             commanded[j] = body.setpoint
@@ -516,6 +525,7 @@ def session_chunks(
                 restart = k + 1
                 if k + 1 < b:
                     _plan(rec, targets, command_target, a, b, k + 1, 0, np.zeros(3), gait, sim)
+                    phases = rec.phase.tolist()
             elif cos_tilt < cos_stumble:
                 if not stumbling:
                     stumbles.append(float(rec.time[j]))

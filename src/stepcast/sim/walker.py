@@ -99,7 +99,7 @@ class Walker:
     ) -> list[int]:
         """The tick of a scheduled ``command``, ``phase`` and joint ``targets`` (12,)."""
         self.g, self.phase = command, phase
-        self.body.tick(targets)
+        self.body.tick(targets, phase=phase)
         if self.body.fallen():
             raise FellError(f"the robot fell at t = {self.time + self.sim.gait_dt:.2f} s")
         valid = self.ticks >= self.sim.warmup_ticks  # as a session's ground truth
