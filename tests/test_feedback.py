@@ -15,7 +15,7 @@ from stepcast.gait.control import (
     joint_targets,
     leg_poses,
 )
-from stepcast.gait.feedback import CORRECTIONS, TERMS, AttitudeFeedback
+from stepcast.gait.feedback import CORRECTIONS, PLACEMENT_TIME, TERMS, AttitudeFeedback
 from stepcast.gait.leg_interface import FOOT_PITCH, FOOT_ROLL, PITCH, ROLL, leg_to_joints
 from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS, pair_with_gait_log
 from stepcast.robot.individuals import ariane
@@ -26,6 +26,8 @@ from stepcast.sim.walker import Walker
 
 SIM = SimulationConfig()
 GAINS = {
+    "feedback_step_roll": -0.2,
+    "feedback_step_pitch": -0.15,
     "feedback_hip_roll": -0.1,
     "feedback_ankle_roll": 0.3,
     "feedback_roll_rate_time": 0.05,
@@ -59,17 +61,30 @@ def test_the_default_gait_is_open_loop_and_feedback_is_a_config_change():
 
 def test_the_feedback_law_closed_form():
     fb = AttitudeFeedback(LAW, 0.01)
-    fb.update(0.02, 0.10, 0.0, 0.0)  # the first reading is the reference: no error
-    assert fb.terms[4:].tolist() == [0.0, 0.0, 0.0, 0.0]
-    fb.update(0.06, 0.04, 0.3, -0.2)
+    fb.update(0.02, 0.10, 0.0, 0.0, 0.5)  # the first reading is the reference: no error
+    assert fb.terms[4:].tolist() == [0.0] * 6
+    fb.update(0.06, 0.04, 0.3, -0.2, 0.6)  # the right leg swings (its phase in [0, pi))
     # the reference is the mean of the readings until it has 1 / alpha = 50 of them
     ref_roll, ref_pitch = (0.02 + 0.06) / 2, (0.10 + 0.04) / 2
     e_roll = (0.06 - ref_roll) - 0.01  # deadband
     e_pitch = (0.04 - ref_pitch) + 0.01
     u_roll, u_pitch = e_roll + 0.05 * 0.3, e_pitch + 0.07 * -0.2
-    expected = [-0.1 * u_roll, 0.3 * u_roll, -0.1 * u_pitch, 0.4 * u_pitch]
+    beta = 0.01 / PLACEMENT_TIME  # the swinging foot's placement moves this share of the way
+    expected = [
+        -0.1 * u_roll,  # left (support) leg roll: hip
+        beta * -0.2 * u_roll,  # right (swing) leg roll: placement
+        0.3 * u_roll,  # foot roll
+        -0.1 * u_pitch,
+        beta * -0.15 * u_pitch,
+        0.4 * u_pitch,
+    ]
     np.testing.assert_allclose(fb.terms[4:], expected, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(fb.terms[:4], [0.06, 0.04, 0.3, -0.2])
+    # at the exchange the right foot lands and keeps its placement; the left one swings
+    placed = fb.terms[[5, 8]].copy()
+    fb.update(0.06, 0.04, 0.3, -0.2, -3.0)
+    assert fb.terms[5] == pytest.approx(placed[0] - 0.1 * fb.terms[6] / 0.3, abs=1e-15)
+    assert fb.terms[8] == pytest.approx(placed[1] - 0.1 * fb.terms[9] / 0.4, abs=1e-15)
     fb.reset()
     assert fb.readings == [0] and not fb.terms.any()
 
@@ -88,8 +103,10 @@ def test_with_phase_bins_the_robot_s_own_sway_is_not_corrected():
     assert np.abs(fb.terms[4:]).max() < 2e-3  # the bins' spread: 4 phases each
     phi = phases[10]
     fb.update(0.05 * math.sin(phi) + 0.1, 0.03 * math.cos(phi), 0.2 * math.cos(phi), 0.0, phi)
-    # hip_roll x the tilt, less the share the reference takes at once: 16 x 0.01 s / 4 s
-    assert fb.terms[4] == pytest.approx(-0.1 * 0.1 * (1 - 0.04), rel=0.02)
+    # the right leg supports (phase < 0): hip_roll x the tilt, less the share the reference
+    # takes at once, 16 x 0.01 s / 4 s
+    hip = fb.terms[5] - fb.placement[1][0]  # less where the right foot was placed
+    assert hip == pytest.approx(-0.1 * 0.1 * (1 - 0.04), rel=0.02)
 
 
 def test_the_correction_is_the_leg_interface_of_the_corrected_leg_pose():
@@ -100,14 +117,14 @@ def test_the_correction_is_the_leg_interface_of_the_corrected_leg_pose():
     fb = AttitudeFeedback(LAW, 0.01)
     fb.update(0.0, 0.0, 0.0, 0.0)
     for _ in range(20):
-        fb.update(*rng.normal(0, 0.1, 4))
+        fb.update(*rng.normal(0, 0.1, 4), rng.uniform(-math.pi, math.pi))
         g, phi = rng.uniform(-1, 1, 3), rng.uniform(-math.pi, math.pi)
         pose = leg_poses(g, phi, gait)
-        d_leg_roll, d_foot_roll, d_leg_pitch, d_foot_pitch = fb.terms[4:]
-        pose[:, ROLL] += d_leg_roll
-        pose[:, FOOT_ROLL] += d_foot_roll
-        pose[:, PITCH] += d_leg_pitch
-        pose[:, FOOT_PITCH] += d_foot_pitch
+        left_roll, right_roll, foot_roll, left_pitch, right_pitch, foot_pitch = fb.terms[4:]
+        pose[:, ROLL] += [left_roll, right_roll]
+        pose[:, FOOT_ROLL] += foot_roll
+        pose[:, PITCH] += [left_pitch, right_pitch]
+        pose[:, FOOT_PITCH] += foot_pitch
         out = np.empty(12)
         fb.correct(joint_targets(g, phi, gait).reshape(12), out)
         np.testing.assert_allclose(out, leg_to_joints(pose).reshape(12), rtol=0, atol=1e-12)
@@ -178,9 +195,6 @@ def test_a_feedback_session_records_what_its_imu_read_and_what_it_corrected(comm
     late = rec.feedback[2:, :2] - true[:-2]
     assert np.abs(np.median(late, axis=0)).max() < 3 * SIM.imu_bias
     assert np.std(late, axis=0).max() < 2 * SIM.imu_noise
-    # the corrections are the gains times one signal per axis
-    np.testing.assert_allclose(rec.feedback[:, 5], -3.0 * rec.feedback[:, 4], rtol=1e-12)
-    np.testing.assert_allclose(rec.feedback[:, 7], -4.0 * rec.feedback[:, 6], rtol=1e-12)
     assert np.abs(rec.feedback[:, 4:]).max() > 1e-3  # it did correct
     # and the same seed gives the same bits
     again = simulate_session(with_gains(GAINS), commands, SIM, imu_rng=np.random.default_rng(5))
@@ -234,9 +248,14 @@ def test_steps_carry_the_corrections_at_the_touchdown_and_over_the_step():
     gait = GaitConfig(step_frequency=4.0)  # a step: 25 rows
     out = pair_with_gait_log(steps, log, gait)
     assert set(FEEDBACK_STEP_COLUMNS) <= set(out.columns)
-    for i, name in enumerate(CORRECTIONS):
-        np.testing.assert_allclose(out[name], (i + 1) * np.array([1.0, 1.5]), rtol=1e-12)
-        # the mean of the 25 rows up to the step's: times 0.76..1.00 and 1.26..1.50
-        np.testing.assert_allclose(
-            out[f"{name}_step"], (i + 1) * np.array([0.88, 1.38]), rtol=1e-12
-        )
+    at, mean = np.array([1.0, 1.5]), np.array([0.88, 1.38])  # the 25 rows up to the step's
+    # CORRECTIONS: left, right leg roll, foot roll, left, right leg pitch, foot pitch (x 1..6)
+    for axis, (left, right, foot) in (("roll", (1, 2, 3)), ("pitch", (4, 5, 6))):
+        for values, suffix in ((at, ""), (mean, "_step")):
+            np.testing.assert_allclose(
+                out[f"fb_swing_leg_{axis}{suffix}"], [left, right] * values, rtol=1e-12
+            )
+            np.testing.assert_allclose(
+                out[f"fb_support_leg_{axis}{suffix}"], [right, left] * values, rtol=1e-12
+            )
+            np.testing.assert_allclose(out[f"fb_foot_{axis}{suffix}"], foot * values, rtol=1e-12)

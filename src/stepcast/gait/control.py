@@ -30,6 +30,8 @@ COMMAND_FIELDS: tuple[str, ...] = ("sagittal", "lateral", "turn")
 SAGITTAL, LATERAL, TURN = range(3)
 #: The gains of the trunk-attitude feedback; any of them not 0 closes the loop.
 FEEDBACK_GAINS: tuple[str, ...] = (
+    "feedback_step_roll",
+    "feedback_step_pitch",
     "feedback_hip_roll",
     "feedback_ankle_roll",
     "feedback_hip_pitch",
@@ -93,13 +95,17 @@ class GaitConfig:
     command_rate_limit: float = 0.5
     # Trunk-attitude feedback (``gait.feedback``): all gains 0, the default, is the paper's open
     # loop. The leg and foot angles move by gain x (tilt error + rate time x tilt rate).
-    #: leg roll per rad of trunk roll error [rad/rad]
+    #: swing leg: leg roll per rad of trunk roll error, the foot's placement [rad/rad]
+    feedback_step_roll: float = 0.0
+    #: swing leg: leg pitch per rad of trunk pitch error, the foot's placement [rad/rad]
+    feedback_step_pitch: float = 0.0
+    #: support leg: leg roll per rad of trunk roll error [rad/rad]
     feedback_hip_roll: float = 0.0
     #: sole roll per rad of trunk roll error [rad/rad]
     feedback_ankle_roll: float = 0.0
     #: weight of the roll rate against the roll error [s]
     feedback_roll_rate_time: float = 0.0
-    #: leg pitch per rad of trunk pitch error [rad/rad]
+    #: support leg: leg pitch per rad of trunk pitch error [rad/rad]
     feedback_hip_pitch: float = 0.0
     #: sole pitch per rad of trunk pitch error [rad/rad]
     feedback_ankle_pitch: float = 0.0
@@ -126,6 +132,8 @@ class GaitConfig:
             "weight_shift_lead": (-1.5, 1.5),
             "trunk_lean": (-0.3, 0.5),
             "command_rate_limit": (0.01, 100.0),
+            "feedback_step_roll": (-3.0, 3.0),
+            "feedback_step_pitch": (-3.0, 3.0),
             "feedback_hip_roll": (-3.0, 3.0),
             "feedback_ankle_roll": (-3.0, 3.0),
             "feedback_roll_rate_time": (0.0, 0.5),

@@ -3,21 +3,26 @@
 The open-loop gait (paper, DESIGN 3) has no sensors; with the gains of ``GaitConfig`` that start
 ``feedback_`` all at 0 (the default) this module is never used. With them set, the gait reads an
 attitude sensor (an IMU: fused trunk roll and pitch, and the gyro's rates) every tick and corrects
-the leg poses of both legs, as the KidSize gaits of today do (the NimbRo-OP gaits' fused-angle
-feedback; Allgeuer and Behnke, "Bipedal walking with corrective actions in the tilt phase space",
-2018). Per axis:
+the leg poses, as the KidSize gaits of today do (the NimbRo-OP gaits' fused-angle feedback;
+Allgeuer and Behnke, "Bipedal walking with corrective actions in the tilt phase space", 2018).
+Per axis:
 
-    e  = deadband(angle - reference)            reference: running average of the angle since the
-                                                start, then over feedback_reference_time, so that
-                                                an IMU bias or a robot's own lean is not corrected
-    u  = e + rate_time * rate                   rate from the gyro [rad/s], rate_time in [s]
-    leg angle  += hip_gain * u                  both legs: moves the feet under the falling trunk
-                                                (in roll this is a lateral sway against the tilt)
-    foot angle += ankle_gain * u                both soles: tilts them against the tilt
+    e  = deadband(angle - reference)            reference: the usual angle at this part of the
+                                                gait cycle (a running average per phase bin), so
+                                                that the robot's own sway, lean and the IMU's bias
+                                                are not corrected
+    u  = e + rate_time * (rate - usual rate)    rate from the gyro [rad/s], rate_time in [s]
+    swing leg angle   -> step_gain * u          foot placement: the swinging foot is put toward
+                                                the fall, and held where it landed for its stance
+    support leg angle += hip_gain * u           moves the hip over the stance foot (a sway)
+    foot angles       += ankle_gain * u         both soles: pushes the stance foot against the
+                                                tilt, and lands the swing foot flatter
 
 with roll corrections on the leg and foot roll and pitch corrections on the leg and foot pitch
-(``leg_interface.LEG_POSE_FIELDS``). Step timing is not changed. The four corrections are the
-feedback terms, which the gait log records (``TERMS``) so that a predictor may use them.
+(``leg_interface.LEG_POSE_FIELDS``). A leg swings while its own phase is in [0, pi)
+(``cpg.leg_phases``); its placement moves to step_gain * u with the time constant
+``PLACEMENT_TIME`` during the swing. Step timing is not changed. The corrections are the feedback
+terms, which the gait log records (``TERMS``) so that a predictor may use them.
 
 Everything is plain floats, one tick at a time: the one loop over time calls it.
 """
@@ -32,18 +37,23 @@ from numpy.typing import NDArray
 from stepcast.geometry import TAU
 
 #: What one tick's feedback reports, in this order: the sensor's readings [rad, rad/s] and the
-#: four corrections of the leg pose [rad] (the same for both legs).
+#: corrections of the leg poses [rad]: each leg's leg angles, and the foot angles of both.
 TERMS: tuple[str, ...] = (
     "imu_roll",
     "imu_pitch",
     "imu_roll_rate",
     "imu_pitch_rate",
-    "fb_leg_roll",
+    "fb_left_leg_roll",
+    "fb_right_leg_roll",
     "fb_foot_roll",
-    "fb_leg_pitch",
+    "fb_left_leg_pitch",
+    "fb_right_leg_pitch",
     "fb_foot_pitch",
 )
 CORRECTIONS: tuple[str, ...] = TERMS[4:]
+#: Time constant of a swinging foot's placement [s]: fast against a step (0.28 s), slow against
+#: the 10 ms tick, so that the servos are not jerked.
+PLACEMENT_TIME = 0.03
 
 # joint columns of one leg (leg_interface.JOINT_NAMES): hip roll, hip pitch, ankle pitch, ankle roll
 _HIP_ROLL, _HIP_PITCH, _ANKLE_PITCH, _ANKLE_ROLL = 1, 2, 4, 5
@@ -66,6 +76,9 @@ class AttitudeFeedback:
     """
 
     def __init__(self, gains: dict[str, float], dt: float) -> None:
+        self.step_roll = gains["feedback_step_roll"]
+        self.step_pitch = gains["feedback_step_pitch"]
+        self.beta = min(1.0, dt / PLACEMENT_TIME)
         self.hip_roll = gains["feedback_hip_roll"]
         self.ankle_roll = gains["feedback_ankle_roll"]
         self.rate_time_roll = gains["feedback_roll_rate_time"]
@@ -84,6 +97,7 @@ class AttitudeFeedback:
         #: per phase bin: the usual roll, pitch, roll rate, pitch rate there, and readings so far
         self.reference = [[0.0, 0.0, 0.0, 0.0] for _ in range(self.bins)]
         self.readings = [0] * self.bins
+        self.placement = [[0.0, 0.0], [0.0, 0.0]]  # per leg (cpg.LEGS): roll, pitch [rad]
         self.terms[:] = 0.0
 
     def update(
@@ -108,12 +122,21 @@ class AttitudeFeedback:
             rate_roll, rate_pitch = roll_rate - ref[2], pitch_rate - ref[3]
         u_roll = _deadband(roll - ref[0], self.deadband) + self.rate_time_roll * rate_roll
         u_pitch = _deadband(pitch - ref[1], self.deadband) + self.rate_time_pitch * rate_pitch
+        # the right leg's own phase is the gait phase, the left's half a cycle on (cpg)
+        right_swings = phase >= 0.0
         t = self.terms
         t[0], t[1], t[2], t[3] = roll, pitch, roll_rate, pitch_rate
-        t[4] = self.hip_roll * u_roll
-        t[5] = self.ankle_roll * u_roll
-        t[6] = self.hip_pitch * u_pitch
-        t[7] = self.ankle_pitch * u_pitch
+        for leg, swings in ((0, not right_swings), (1, right_swings)):
+            placed = self.placement[leg]
+            if swings:
+                placed[0] += self.beta * (self.step_roll * u_roll - placed[0])
+                placed[1] += self.beta * (self.step_pitch * u_pitch - placed[1])
+                t[4 + leg], t[7 + leg] = placed
+            else:
+                t[4 + leg] = placed[0] + self.hip_roll * u_roll
+                t[7 + leg] = placed[1] + self.hip_pitch * u_pitch
+        t[6] = self.ankle_roll * u_roll
+        t[9] = self.ankle_pitch * u_pitch
 
     def correct(self, targets: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """``out`` = joint ``targets`` (12,) [rad] with the last corrections applied to both legs.
@@ -121,9 +144,11 @@ class AttitudeFeedback:
         The leg interface is linear in the leg and foot angles (``leg_interface.leg_to_joints``):
         the hip takes the leg angle, the ankle the foot angle less the leg angle.
         """
-        leg_roll, foot_roll, leg_pitch, foot_pitch = self.terms[4:].tolist()
+        t = self.terms.tolist()
+        foot_roll, foot_pitch = t[6], t[9]
         out[:] = targets
-        for base in (0, 6):
+        for leg, base in ((0, 0), (1, 6)):
+            leg_roll, leg_pitch = t[4 + leg], t[7 + leg]
             out[base + _HIP_ROLL] += leg_roll
             out[base + _ANKLE_ROLL] += foot_roll - leg_roll
             out[base + _HIP_PITCH] += leg_pitch

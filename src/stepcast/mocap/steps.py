@@ -248,11 +248,17 @@ def footsteps(
 
 GAIT_LOG_COLUMNS = ("time", *COMMAND_FIELDS, "phase", "support")
 #: A gait log with trunk-attitude feedback (``gait.feedback``) gives each step its feedback
-#: corrections at the touch-down and their mean over the step before it [rad].
-FEEDBACK_STEP_COLUMNS = (
-    *CORRECTIONS,
-    *(f"{name}_step" for name in CORRECTIONS),
+#: corrections at the touch-down and their mean over the step before it [rad]: the landing
+#: (swing) leg's and the support leg's leg angles, and the foot angles.
+STEP_CORRECTIONS = (
+    "fb_swing_leg_roll",
+    "fb_support_leg_roll",
+    "fb_foot_roll",
+    "fb_swing_leg_pitch",
+    "fb_support_leg_pitch",
+    "fb_foot_pitch",
 )
+FEEDBACK_STEP_COLUMNS = (*STEP_CORRECTIONS, *(f"{name}_step" for name in STEP_CORRECTIONS))
 LEG_ANGLE_COLUMNS = tuple(
     f"{role}_leg_{angle}" for role in ("swing", "support") for angle in ("roll", "pitch", "yaw")
 )
@@ -342,9 +348,14 @@ def _attach_feedback(
     total = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
     first = np.maximum(row + 1 - width, 0)
     mean = (total[row + 1] - total[first]) / (row + 1 - first)[:, None]
-    for i, name in enumerate(CORRECTIONS):
-        out[name] = values[row, i]
-        out[f"{name}_step"] = mean[:, i]
+    # CORRECTIONS: left, right leg roll, foot roll, left, right leg pitch, foot pitch
+    right = (out["leg"].to_numpy() == LEGS[1 - LEFT]).astype(np.int64)
+    rows = np.arange(len(out))
+    for at, suffix in ((values[row], ""), (mean, "_step")):
+        for k, axis in ((0, "roll"), (3, "pitch")):
+            out[f"fb_swing_leg_{axis}{suffix}"] = at[rows, k + right]
+            out[f"fb_support_leg_{axis}{suffix}"] = at[rows, k + 1 - right]
+            out[f"fb_foot_{axis}{suffix}"] = at[:, k + 2]
 
 
 def extract_steps(

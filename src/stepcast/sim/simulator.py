@@ -502,9 +502,7 @@ def session_chunks(
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
-            body.tick(
-                targets[j], markers[frame : frame + chunks] if captured else None, phases[j]
-            )
+            body.tick(targets[j], markers[frame : frame + chunks] if captured else None, phases[j])
             frame += chunks if captured else 0
 
             commanded[j] = body.setpoint
