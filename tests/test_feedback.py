@@ -15,7 +15,14 @@ from stepcast.gait.control import (
     joint_targets,
     leg_poses,
 )
-from stepcast.gait.feedback import CORRECTIONS, PLACEMENT_TIME, TERMS, AttitudeFeedback
+from stepcast.gait.cpg import support_leg
+from stepcast.gait.feedback import (
+    CORRECTIONS,
+    MAX_SPEEDUP,
+    PLACEMENT_TIME,
+    TERMS,
+    AttitudeFeedback,
+)
 from stepcast.gait.leg_interface import FOOT_PITCH, FOOT_ROLL, PITCH, ROLL, leg_to_joints
 from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS, pair_with_gait_log
 from stepcast.robot.individuals import ariane
@@ -36,6 +43,7 @@ GAINS = {
     "feedback_pitch_rate_time": 0.07,
     "feedback_deadband": 0.01,
     "feedback_reference_time": 0.5,
+    "feedback_timing": 1.0,
 }
 LAW = {**GaitConfig().feedback_gains, **GAINS}  # every field the law reads
 
@@ -87,6 +95,35 @@ def test_the_feedback_law_closed_form():
     assert fb.terms[8] == pytest.approx(placed[1] - 0.1 * fb.terms[9] / 0.4, abs=1e-15)
     fb.reset()
     assert fb.readings == [0] and not fb.terms.any()
+
+
+@pytest.mark.parametrize(
+    "phase, roll, sooner", [(0.5, 0.05, True), (0.5, -0.05, False), (-2.0, -0.05, True)]
+)
+def test_timing_puts_the_swinging_foot_down_sooner_when_the_trunk_rolls_toward_it(
+    phase, roll, sooner
+):
+    """Positive roll tilts the trunk to the right; at phase 0.5 the right leg swings, at -2 the
+    left. The speed-up is timing x the roll error toward the swing side, within MAX_SPEEDUP."""
+    fb = AttitudeFeedback({**LAW, "feedback_roll_rate_time": 0.0, "feedback_deadband": 0.0}, 0.01)
+    fb.update(0.0, 0.0, 0.0, 0.0, phase)
+    fb.update(roll, 0.0, 0.0, 0.0, phase)
+    assert (fb.speedup > 0) == sooner
+    assert abs(fb.speedup) == pytest.approx(1.0 * abs(roll) / 2, rel=1e-12)  # half: the mean
+    fb.update(50.0, 0.0, 0.0, 0.0, phase)
+    assert abs(fb.speedup) == MAX_SPEEDUP
+
+
+def test_with_timing_the_gait_walks_its_own_phase(closed):
+    """The logged phase is the gait's: it advances by pi f dt (1 + speed-up) each walking tick,
+    and the support leg follows it."""
+    advance = np.diff(np.unwrap(closed.phase))
+    nominal = math.pi * GaitConfig().step_frequency * SIM.gait_dt
+    walking = advance > 0
+    assert walking.sum() > 400
+    assert np.abs(advance[walking] / nominal - 1).max() <= MAX_SPEEDUP + 1e-9
+    assert np.abs(advance[walking] / nominal - 1).max() > 0.01  # it did move the timing
+    np.testing.assert_array_equal(closed.support, support_leg(closed.phase))
 
 
 def test_with_phase_bins_the_robot_s_own_sway_is_not_corrected():

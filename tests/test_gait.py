@@ -137,3 +137,16 @@ def test_rate_limit_is_the_plain_recursion_bit_for_bit(rng):
             g = g + np.clip(row - g, -step, step)
             expected[k] = g
         np.testing.assert_array_equal(limit_rate(target, 0.01, 0.5, (0.2, -0.7, 0.05)), expected)
+
+
+def test_one_tick_of_the_gait_chain_in_floats_is_the_array_chain():
+    """``joint_targets_one`` (the gait loop of timing feedback) is ``joint_targets`` to rounding."""
+    from stepcast.gait.control import joint_targets_one
+
+    rng = np.random.default_rng(8)
+    gait = GaitConfig()
+    out = np.empty(12)
+    for _ in range(500):
+        g, phi, act = rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi), rng.uniform(0, 1)
+        joint_targets_one(tuple(g.tolist()), phi, gait, act, out)
+        np.testing.assert_allclose(out, joint_targets(g, phi, gait, act).reshape(12), atol=1e-15)

@@ -30,6 +30,7 @@ COMMAND_FIELDS: tuple[str, ...] = ("sagittal", "lateral", "turn")
 SAGITTAL, LATERAL, TURN = range(3)
 #: The gains of the trunk-attitude feedback; any of them not 0 closes the loop.
 FEEDBACK_GAINS: tuple[str, ...] = (
+    "feedback_timing",
     "feedback_step_roll",
     "feedback_step_pitch",
     "feedback_hip_roll",
@@ -115,6 +116,9 @@ class GaitConfig:
     feedback_deadband: float = 0.0
     #: time constant of the reference attitude, a running average of the measured one [s]
     feedback_reference_time: float = 2.0
+    #: step timing: relative change of the phase's speed per rad of roll toward the swing leg
+    #: [1/rad]
+    feedback_timing: float = 0.0
     #: the reference per this many bins of the gait cycle (1: one for the whole cycle) [1]
     feedback_phase_bins: float = 1.0
 
@@ -143,6 +147,7 @@ class GaitConfig:
             "feedback_deadband": (0.0, 0.2),
             "feedback_reference_time": (0.1, 60.0),
             "feedback_phase_bins": (1.0, 64.0),
+            "feedback_timing": (-20.0, 20.0),
         }
         for name, (low, high) in limits.items():
             value = getattr(self, name)
@@ -289,6 +294,44 @@ def joint_targets(
 ) -> NDArray[np.float64]:
     """The gait chain (DESIGN 3.4): joint angles of both legs, shape (..., 2, 6), in [rad]."""
     return leg_to_joints(leg_poses(g, phi, config, activity))
+
+
+def joint_targets_one(
+    g: tuple[float, float, float],
+    phi: float,
+    config: GaitConfig,
+    activity: float,
+    out: NDArray[np.float64],
+) -> None:
+    """``joint_targets`` of one tick into ``out`` (12,), in plain floats: the gait loop of a gait
+    whose timing feedback moves the phase calls it every tick (the same numbers to rounding,
+    tests/test_gait.py). ``g`` must be valid (``validate_command``)."""
+    g_sag, g_lat, g_turn = g
+    c = config
+    # ``_leg_poses_from_waves`` for the two legs' own phases, then ``leg_to_joints``
+    shift = -activity * c.weight_shift * math.sin(wrap(phi) + c.weight_shift_lead)
+    for base, offset, s in ((0, math.pi, 1.0), (6, 0.0, -1.0)):
+        p = wrap(phi + offset)
+        ps = -math.cos(p) if p >= 0.0 else -1.0 - 2.0 * p / math.pi
+        pw = math.sin(p)
+        roll = c.lateral_gain * (ps * g_lat + s * abs(g_lat)) + s * c.halt_leg_roll + shift
+        pitch = -c.sagittal_gain * ps * g_sag - c.trunk_lean
+        yaw = c.turn_gain * (ps * g_turn + s * abs(g_turn))
+        eta = c.halt_extension + activity * (
+            c.lift_extension * max(pw, 0.0) + c.push_extension * min(pw, 0.0)
+        )
+        a = math.acos(1.0 - eta)
+        out[base] = yaw
+        out[base + 1] = roll
+        out[base + 2] = pitch - a
+        out[base + 3] = 2.0 * a
+        out[base + 4] = -c.trunk_lean - pitch - a
+        out[base + 5] = -roll
+
+
+def wrap(angle: float) -> float:
+    """``geometry.wrap_angle`` of one float: the angle in [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def halt_pose(config: GaitConfig) -> NDArray[np.float64]:

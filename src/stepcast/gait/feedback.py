@@ -18,11 +18,15 @@ Per axis:
     foot angles       += ankle_gain * u         both soles: pushes the stance foot against the
                                                 tilt, and lands the swing foot flatter
 
+    phase speed       *= 1 + timing * u_roll    step timing: a trunk rolling toward the swinging
+                      (toward the swing side)   leg puts it down sooner, one rolling away later
+                                                (within +-``MAX_SPEEDUP``)
+
 with roll corrections on the leg and foot roll and pitch corrections on the leg and foot pitch
 (``leg_interface.LEG_POSE_FIELDS``). A leg swings while its own phase is in [0, pi)
 (``cpg.leg_phases``); its placement moves to step_gain * u with the time constant
-``PLACEMENT_TIME`` during the swing. Step timing is not changed. The corrections are the feedback
-terms, which the gait log records (``TERMS``) so that a predictor may use them.
+``PLACEMENT_TIME`` during the swing. The corrections are the feedback terms, which the gait log
+records (``TERMS``) so that a predictor may use them; the phase the gait walked is the log's.
 
 Everything is plain floats, one tick at a time: the one loop over time calls it.
 """
@@ -54,6 +58,8 @@ CORRECTIONS: tuple[str, ...] = TERMS[4:]
 #: Time constant of a swinging foot's placement [s]: fast against a step (0.28 s), slow against
 #: the 10 ms tick, so that the servos are not jerked.
 PLACEMENT_TIME = 0.03
+#: The most that timing feedback speeds up or slows down the phase, relative [1].
+MAX_SPEEDUP = 0.5
 
 # joint columns of one leg (leg_interface.JOINT_NAMES): hip roll, hip pitch, ankle pitch, ankle roll
 _HIP_ROLL, _HIP_PITCH, _ANKLE_PITCH, _ANKLE_ROLL = 1, 2, 4, 5
@@ -86,6 +92,9 @@ class AttitudeFeedback:
         self.ankle_pitch = gains["feedback_ankle_pitch"]
         self.rate_time_pitch = gains["feedback_pitch_rate_time"]
         self.deadband = gains["feedback_deadband"]
+        self.timing = gains["feedback_timing"]
+        #: the relative change of the phase's speed for the next tick (timing feedback) [1]
+        self.speedup = 0.0
         self.bins = max(1, round(gains["feedback_phase_bins"]))
         # each phase bin is visited once in ``bins`` ticks, on average: its low-pass is faster
         self.alpha = min(1.0, self.bins * dt / max(gains["feedback_reference_time"], dt))
@@ -98,6 +107,7 @@ class AttitudeFeedback:
         self.reference = [[0.0, 0.0, 0.0, 0.0] for _ in range(self.bins)]
         self.readings = [0] * self.bins
         self.placement = [[0.0, 0.0], [0.0, 0.0]]  # per leg (cpg.LEGS): roll, pitch [rad]
+        self.speedup = 0.0
         self.terms[:] = 0.0
 
     def update(
@@ -135,6 +145,9 @@ class AttitudeFeedback:
             else:
                 t[4 + leg] = placed[0] + self.hip_roll * u_roll
                 t[7 + leg] = placed[1] + self.hip_pitch * u_pitch
+        # roll toward the swing leg (+roll tilts to the right) puts it down sooner
+        toward_swing = u_roll if right_swings else -u_roll
+        self.speedup = max(-MAX_SPEEDUP, min(MAX_SPEEDUP, self.timing * toward_swing))
         t[6] = self.ankle_roll * u_roll
         t[9] = self.ankle_pitch * u_pitch
 

@@ -21,7 +21,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepcast.errors import InvalidConfigError, PhysicsError
-from stepcast.gait.control import GaitConfig, halt_pose, joint_targets, limit_rate, validate_command
+from stepcast.gait.control import (
+    GaitConfig,
+    halt_pose,
+    joint_targets,
+    joint_targets_one,
+    limit_rate,
+    validate_command,
+    wrap,
+)
 from stepcast.gait.cpg import LEGS, support_leg
 from stepcast.gait.feedback import TERMS, AttitudeFeedback
 from stepcast.geometry import quat_yaw, wrap_angle
@@ -196,12 +204,18 @@ def gait_schedule(
     command = limit_rate(wanted, sim.gait_dt, gait.command_rate_limit, g_start)
     ticks = np.maximum(walked + np.arange(1, n + 1) - settle, 0)
     phase = wrap_angle(math.pi * gait.step_frequency * sim.gait_dt * ticks)
-    activity = (
-        np.clip(ticks * sim.gait_dt / sim.start_time, 0.0, 1.0)
-        if sim.start_time > 0
-        else ((ticks > 0).astype(float))
-    )
+    activity = gait_activity(n, sim, walked, settle)
     return command, phase, joint_targets(command, phase, gait, activity).reshape(n, 12)
+
+
+def gait_activity(
+    n: int, sim: SimulationConfig, walked: int = 0, settle: int = 0
+) -> NDArray[np.float64]:
+    """The activity (n,) of ``gait_schedule``'s ticks (same ``walked`` and ``settle``)."""
+    ticks = np.maximum(walked + np.arange(1, n + 1) - settle, 0)
+    if sim.start_time > 0:
+        return np.clip(ticks * sim.gait_dt / sim.start_time, 0.0, 1.0)
+    return (ticks > 0).astype(float)
 
 
 def standing_pose(individual: Individual, model: mujoco.MjModel, index: ModelIndex) -> NDArray:
@@ -246,6 +260,10 @@ class Body:
         #: the gait's trunk-attitude feedback and its IMU, when the gait has feedback gains
         self.feedback: AttitudeFeedback | None = None
         self.imu: Imu | None = None
+        self.gait = individual.gait
+        self.phase = 0.0  # the phase of the last tick [rad]
+        self.phase_offset = 0.0  # what timing feedback has added to the schedule's phase [rad]
+        self.phase_per_tick = math.pi * individual.gait.step_frequency * sim.gait_dt
         if individual.gait.feedback:
             self.feedback = AttitudeFeedback(individual.gait.feedback_gains, sim.gait_dt)
             self.imu = Imu(
@@ -257,7 +275,7 @@ class Body:
             )
         self._bind()
 
-    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat", "_omega", "_corrected")
+    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat", "_omega", "_corrected", "_retimed")
 
     def _bind(self) -> None:
         """The per-tick work's views into the data and scratch, bound once (MuJoCo never moves
@@ -270,6 +288,7 @@ class Body:
         self.trunk_xmat = self.data.xmat[self.index.trunk_body]  # (9,) view
         self._omega = self.data.qvel[3:6]  # the free joint's angular velocity, trunk frame
         self._corrected = np.empty(12)
+        self._retimed = np.empty(12)
 
     def __getstate__(self) -> dict[str, object]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
@@ -283,14 +302,30 @@ class Body:
         targets: NDArray[np.float64],
         frames: NDArray[np.float64] | None = None,
         phase: float = 0.0,
+        command: NDArray[np.float64] | None = None,
+        activity: float = 0.0,
     ) -> None:
-        """One gait tick toward joint ``targets`` (12,) [rad] at gait ``phase`` [rad]; ``frames``
-        (chunks, n_markers, 3), if given, receives the marker sites after each capture chunk [m]."""
+        """One gait tick toward joint ``targets`` (12,) [rad], scheduled for gait ``phase`` [rad],
+        ``command`` (3,) and ``activity`` (``gait_schedule``); ``frames`` (chunks, n_markers, 3),
+        if given, receives the marker sites after each capture chunk [m].
+
+        With feedback the targets are corrected from the IMU; with timing feedback the gait runs
+        at the phase ``phase`` plus what the feedback has added (``self.phase`` afterwards: the
+        phase this tick used), and its targets are those of that phase.
+        """
         model, data, move = self.model, self.data, self._move
-        if self.feedback is not None:  # the gait's correction from what the IMU reads now
+        self.phase = phase
+        feedback = self.feedback
+        if feedback is not None:  # the gait's correction from what the IMU reads now
             reading = self.imu.read(self.trunk_xmat, self._omega)  # type: ignore[union-attr]
-            self.feedback.update(*reading, phase)
-            self.feedback.correct(targets, self._corrected)
+            if feedback.timing and activity > 0.0 and command is not None:
+                self.phase_offset += self.phase_per_tick * feedback.speedup
+                self.phase = wrap(phase + self.phase_offset)
+                g0, g1, g2 = command.tolist()
+                joint_targets_one((g0, g1, g2), self.phase, self.gait, activity, self._retimed)
+                targets = self._retimed
+            feedback.update(*reading, self.phase)
+            feedback.correct(targets, self._corrected)
             targets = self._corrected
         # setpoint += clip(targets - setpoint, -max_move, max_move), without np.clip's overhead
         np.subtract(targets, self.setpoint, out=move)
@@ -342,6 +377,7 @@ class Body:
         data.qpos[3:7] = heading
         mujoco.mj_forward(model, data)
         self.setpoint[:] = self.qpos_standing[self.index.servo_qpos]
+        self.phase_offset = 0.0
         if self.feedback is not None and self.imu is not None:
             self.feedback.reset()
             self.imu.reset()
@@ -413,6 +449,7 @@ CHUNK_SECONDS = 60.0
 def _plan(
     rec: SessionRecord,
     targets: NDArray[np.float64],
+    activity: NDArray[np.float64],
     command_target: NDArray[np.float64],
     a: int,
     b: int,
@@ -425,14 +462,11 @@ def _plan(
     """The open-loop gait from tick ``k`` to the end of the piece of ticks [a, b), for a gait that
     (re)started ``since_start`` ticks before ``k``: settling first, then walking."""
     settle = round(sim.settle_time / sim.gait_dt)
+    walked, standing = max(since_start - settle, 0), max(settle - since_start, 0)
     rec.command[k - a :], rec.phase[k - a :], targets[k - a :] = gait_schedule(
-        command_target[k:b],
-        gait,
-        sim,
-        g_start=g_start,
-        walked=max(since_start - settle, 0),
-        settle=max(settle - since_start, 0),
+        command_target[k:b], gait, sim, g_start=g_start, walked=walked, settle=standing
     )
+    activity[k - a :] = gait_activity(b - k, sim, walked, standing)
 
 
 def session_chunks(
@@ -491,7 +525,8 @@ def session_chunks(
         rec.falls, rec.stumbles = falls, stumbles
         targets = np.empty((b - a, 12))
 
-        _plan(rec, targets, command_target, a, b, a, a - restart, g_last, gait, sim)
+        activity = np.empty(b - a)
+        _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, gait, sim)
         rec.valid[: max(0, invalid_until - a)] = False
         markers = rec.markers
         frame = 0
@@ -499,10 +534,16 @@ def session_chunks(
         commanded = rec.joints_commanded
         terms = rec.feedback
         phases = rec.phase.tolist()
+        retimed = feedback is not None and feedback.timing != 0.0  # the phase is the gait's own
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
-            body.tick(targets[j], markers[frame : frame + chunks] if captured else None, phases[j])
+            frames = markers[frame : frame + chunks] if captured else None
+            if retimed:
+                body.tick(targets[j], frames, phases[j], rec.command[j], float(activity[j]))
+                rec.phase[j] = body.phase
+            else:
+                body.tick(targets[j], frames, phases[j])
             frame += chunks if captured else 0
 
             commanded[j] = body.setpoint
@@ -522,7 +563,19 @@ def session_chunks(
                 body.reset()
                 restart = k + 1
                 if k + 1 < b:
-                    _plan(rec, targets, command_target, a, b, k + 1, 0, np.zeros(3), gait, sim)
+                    _plan(
+                        rec,
+                        targets,
+                        activity,
+                        command_target,
+                        a,
+                        b,
+                        k + 1,
+                        0,
+                        np.zeros(3),
+                        gait,
+                        sim,
+                    )
                     phases = rec.phase.tolist()
             elif cos_tilt < cos_stumble:
                 if not stumbling:

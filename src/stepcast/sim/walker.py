@@ -23,7 +23,7 @@ from stepcast.gait.cpg import LEGS, leg_phases
 from stepcast.geometry import quat_rotate, quat_yaw
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import foot_centroid_offset
-from stepcast.sim.simulator import Body, SimulationConfig, gait_schedule
+from stepcast.sim.simulator import Body, SimulationConfig, gait_activity, gait_schedule
 from stepcast.sim.truth import TouchdownDetector
 
 STEP_TIMEOUT = 2.0  # [s]: a foot lands every 1 / step_frequency s; none in this long is a failure
@@ -83,23 +83,30 @@ class Walker:
 
         Returns the legs that touched down on this tick. Raises ``FellError`` on a fall.
         """
+        settle = 1 if stand else 0
         command, phase, targets = gait_schedule(
             np.reshape(target, (1, 3)),
             self.individual.gait,
             self.sim,
             g_start=self.g,
             walked=self.walked,
-            settle=1 if stand else 0,
+            settle=settle,
         )
+        activity = gait_activity(1, self.sim, self.walked, settle)
         self.walked += 0 if stand else 1
-        return self._tick(command[0], float(phase[0]), targets[0])
+        return self._tick(command[0], float(phase[0]), targets[0], float(activity[0]))
 
     def _tick(
-        self, command: NDArray[np.float64], phase: float, targets: NDArray[np.float64]
+        self,
+        command: NDArray[np.float64],
+        phase: float,
+        targets: NDArray[np.float64],
+        activity: float,
     ) -> list[int]:
-        """The tick of a scheduled ``command``, ``phase`` and joint ``targets`` (12,)."""
-        self.g, self.phase = command, phase
-        self.body.tick(targets, phase=phase)
+        """The tick of a scheduled ``command``, ``phase``, joint ``targets`` (12,) and
+        ``activity``; the phase the gait used is the body's (timing feedback moves it)."""
+        self.body.tick(targets, None, phase, command, activity)
+        self.g, self.phase = command, self.body.phase
         if self.body.fallen():
             raise FellError(f"the robot fell at t = {self.time + self.sim.gait_dt:.2f} s")
         valid = self.ticks >= self.sim.warmup_ticks  # as a session's ground truth
@@ -135,11 +142,12 @@ class Walker:
             commands, phases, targets = gait_schedule(
                 wanted, self.individual.gait, self.sim, g_start=self.g, walked=self.walked
             )
+            activity = gait_activity(block, self.sim, self.walked).tolist()
             for k in range(block):
                 if self.time - start >= timeout:
                     raise FellError(f"no foot landed within {timeout:g} s")
                 self.walked += 1
-                landed = self._tick(commands[k], float(phases[k]), targets[k])
+                landed = self._tick(commands[k], float(phases[k]), targets[k], activity[k])
                 if landed:
                     self.body.check_stable()
                     return self._landing(landed[0])
