@@ -25,11 +25,15 @@ from stepcast.sim.session import IMU_STREAM, truth_table
 from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 
-def session(robot: str, seed: int, minutes: float, feedback: bool) -> tuple:
-    """One session: falls, stumbles, steps, valid share, wall time [s]."""
+def session(
+    robot: str, seed: int, minutes: float, feedback: bool | dict[str, float] = False
+) -> tuple:
+    """One session: falls, stumbles, steps, valid share, wall time [s]; ``feedback`` True is the
+    shipped feedback, a dict those feedback gains."""
     individual = load_individual(robot)
     if feedback:
-        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
+        gains = None if feedback is True else feedback
+        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback(gains))
     sim = SimulationConfig()
     commands, _ = random_commands(minutes * 60, sim.gait_dt, np.random.default_rng(seed))
     start = time.perf_counter()

@@ -50,10 +50,18 @@ FEEDBACK_FIELDS: tuple[str, ...] = (
 #: The feedback stepcast ships (``GaitConfig.with_feedback``), tuned by measurement on the tuning
 #: seeds 101-104 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``).
 TUNED_FEEDBACK: dict[str, float] = {
-    "feedback_ankle_pitch": 0.4,
-    "feedback_pitch_rate_time": 0.07,
-    "feedback_deadband": 0.015,
+    "feedback_step_roll": -0.3019,
+    "feedback_step_pitch": -0.0204,
+    "feedback_hip_roll": -0.1114,
+    "feedback_hip_pitch": 0.0335,
+    "feedback_ankle_roll": 0.0017,
+    "feedback_ankle_pitch": 0.2574,
+    "feedback_roll_rate_time": 0.0965,
+    "feedback_pitch_rate_time": 0.0715,
+    "feedback_deadband": 0.0081,
     "feedback_reference_time": 2.0,
+    "feedback_phase_bins": 8.0,
+    "feedback_timing": 1.1513,
 }
 
 

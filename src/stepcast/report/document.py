@@ -27,6 +27,10 @@ FIGURES = (
         "dead_reckoning.png",
         "Dead reckoning: drift against horizon per robot and model (time-block cross-validated)",
     ),
+    (
+        "feedback.png",
+        "Open loop beside trunk-attitude feedback: per-step error and 5-s drift of every model",
+    ),
 )
 STYLE = (
     "body{font-family:sans-serif;max-width:70em;margin:auto}table{border-collapse:collapse}"
@@ -41,6 +45,7 @@ def write_figures(folder: Path, results: Results) -> None:
     from stepcast.report.figures import (
         plot_drift,
         plot_error_vs_step_size,
+        plot_feedback,
         plot_fitted_line,
         plot_learning_curve,
         plot_planning,
@@ -82,6 +87,17 @@ def write_figures(folder: Path, results: Results) -> None:
             plot_drift(ex.dead_reckoning[robot], axes[row, column], quantity)
             axes[row, column].set_title(f"{robot}: {quantity} drift")
     save_figure(fig, folder / "dead_reckoning.png")
+    feedback = results.metrics.get("feedback")
+    if feedback is not None:
+        robots = list(feedback["robots"])
+        fig, axes = plt.subplots(
+            2, len(robots), figsize=(6 * len(robots), 8), squeeze=False, layout="constrained"
+        )
+        for column, robot in enumerate(robots):
+            for row, quantity in enumerate(("per_step", "drift_5s")):
+                plot_feedback(feedback["robots"][robot], quantity, axes[row, column])
+                axes[row, column].set_title(f"{robot}: {quantity.replace('_', ' ')}")
+        save_figure(fig, folder / "feedback.png")
 
 
 def write_report(folder: Path, results: Results) -> None:
@@ -104,7 +120,7 @@ def report_markdown(results: Results) -> str:
         _planning(results),
         _feedback(m),
         _detection(m),
-        _figures(),
+        _figures(m),
         _times(results.times),
     )
     return "\n".join(line for section in sections for line in section) + "\n"
@@ -567,9 +583,10 @@ def _detection(m: dict) -> list[str]:
     ]
 
 
-def _figures() -> list[str]:
+def _figures(m: dict) -> list[str]:
+    shown = [(n, t) for n, t in FIGURES if n != "feedback.png" or "feedback" in m]
     return ["", "## Figures", ""] + [
-        f"![{title}](figures/{name})\n\n*{title}*\n" for name, title in FIGURES
+        f"![{title}](figures/{name})\n\n*{title}*\n" for name, title in shown
     ]
 
 

@@ -216,3 +216,25 @@ def plot_drift(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"dead reckoning: {quantity} drift against horizon")
+
+
+def plot_feedback(
+    robot_metrics: dict[str, object], quantity: str = "per_step", ax: Axes | None = None
+) -> Axes:
+    """Open loop beside feedback for one robot (``metrics["feedback"]["robots"][robot]``): each
+    model's per-step error (``quantity`` "per_step") or 5-s drift ("drift_5s") [cm], as bars."""
+    ax = _axes(ax)
+    predictors = robot_metrics["predictors"]  # type: ignore[index]
+    names = list(predictors["open_loop"])
+    x = np.arange(len(names))
+    for offset, (mode, label, colour) in zip(
+        (-0.2, 0.2),
+        (("open_loop", "open loop", "tab:gray"), ("feedback", "feedback", "tab:green")),
+        strict=True,
+    ):
+        values = [predictors[mode][n][quantity]["position_mean_cm"] for n in names]
+        ax.bar(x + offset, values, width=0.4, label=label, color=colour)
+    ax.set_xticks(x, names, rotation=30, ha="right")
+    ax.set_ylabel("per-step error (cm)" if quantity == "per_step" else "5-s drift (cm)")
+    ax.legend()
+    return ax
