@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
+from stepcast.plan.footstep_model import COMMAND_LIMIT
+from stepcast.predict.base import AXES
 from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS, step_arrays
 from stepcast.report.planning import TARGET_DISTANCE
 
@@ -526,28 +528,51 @@ def _feedback(m: dict) -> list[str]:
                 f"| {robot} | {name} | {_short(o['per_step'])} | {_short(f['per_step'])} | "
                 f"{_short(o['drift_5s'])} | {_short(f['drift_5s'])} |"
             )
+    for robot, r in robots.items():
+        fb_models = r["predictors"]["feedback"]
+        learned = min(
+            (n for n in fb_models if n.split("/")[0] in ("hybrid", "lines", "linear")),
+            key=lambda n: fb_models[n]["per_step"]["position_mean_cm"],
+        )
+        kin = fb_models["kinematic/paper"]["per_step"]["position_mean_cm"]
+        cal = fb_models["calibrated/paper"]["per_step"]["position_mean_cm"]
+        best = fb_models[learned]["per_step"]["position_mean_cm"]
+        lines += [
+            "",
+            f"{robot}, feedback on: the best learned model ({learned}, {best:.2f} cm per step) "
+            f"{'beats' if best < kin else 'does not beat'} the kinematic model ({kin:.2f} cm) "
+            f"by {kin - best:+.2f} cm, and {'beats' if best < cal else 'does not beat'} the "
+            f"calibrated kinematic model ({cal:.2f} cm) by {cal - best:+.2f} cm.",
+        ]
     lines += [
         "",
         "Which feedback inputs matter: the hybrid model with a linear term in the feedback "
-        "corrections (at the touch-down, and their mean over the step), all together and each "
-        "alone; r is the correlation of the hybrid model's residual with the input (sagittal, "
-        "lateral, yaw). Inputs the gains hold at 0 are left out.",
+        "corrections (at the touch-down, and their mean over the step: `_step`), all together "
+        "and each alone, cross-validated; the three inputs that help most alone are shown "
+        "(every input is in metrics.json). r is the correlation of the hybrid model's residual "
+        "with the input (sagittal, lateral, yaw). Inputs the gains hold at 0 are left out.",
         "",
-        "| robot | target | inputs | per-step error | r (sag., lat., yaw) |",
+        "| robot | target | hybrid | with every input | the three best alone (error; r) |",
         "|---|---|---|---|---|",
     ]
     for robot, r in robots.items():
         for target, inputs in r["inputs"].items():
-            lines.append(f"| {robot} | {target} | none (hybrid) | {_short(inputs['hybrid'])} | |")
-            lines.append(f"| {robot} | {target} | all | {_short(inputs['with_all'])} | |")
-            for name, err in inputs["alone"].items():
-                rs = ", ".join(f"{v:+.2f}" for v in inputs["correlation"][name].values())
-                lines.append(f"| {robot} | {target} | {name} | {_short(err)} | {rs} |")
+            best = sorted(inputs["alone"].items(), key=lambda kv: kv[1]["position_mean_cm"])[:3]
+            alone = "; ".join(
+                f"{name} {err['position_mean_cm']:.2f} cm ("
+                + ", ".join(f"{inputs['correlation'][name][a]:+.2f}" for a in AXES)
+                + ")"
+                for name, err in best
+            )
+            lines.append(
+                f"| {robot} | {target} | {_short(inputs['hybrid'])} | "
+                f"{_short(inputs['with_all'])} | {alone} |"
+            )
     plan = fb["planning"]["summary"]
     lines += [
         "",
         f"Planning with feedback on, |g|_1 up to {fb['command_limit']:g} (open loop: "
-        "0.6), the same targets as above; a fall is a miss:",
+        f"{COMMAND_LIMIT:g}), the same targets as above; a fall is a miss:",
         "",
         "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | steps (median) |",
         "|---|---|---|---|---|---|---|",
