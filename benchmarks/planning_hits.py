@@ -28,7 +28,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.plan.footstep_model import COMMAND_LIMIT
+from stepcast.plan.footstep_model import limit_for
 from stepcast.plan.planner import PlannerConfig
 from stepcast.predict import KinematicPredictor, load_model
 from stepcast.report.planning import METHODS, evaluate_planning, summarise_planning
@@ -51,7 +51,9 @@ def main() -> None:
     parser.add_argument("--models", type=Path, default=Path("results/models"))
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     parser.add_argument("--feedback", action="store_true")
-    parser.add_argument("--command-limit", type=float, default=COMMAND_LIMIT)
+    parser.add_argument(
+        "--command-limit", type=float, help="default: footstep_model.limit_for the robot's gait"
+    )
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     args = parser.parse_args()
     fields = {f.name: f.type for f in dataclasses.fields(PlannerConfig)}
@@ -80,6 +82,7 @@ def main() -> None:
             "kinematic": KinematicPredictor(individual.gait),
         }
     }
+    limit = limit_for(individual.gait) if args.command_limit is None else args.command_limit
     start = time.perf_counter()
     rows = evaluate_planning(
         predictors,
@@ -88,12 +91,12 @@ def main() -> None:
         config=config,
         individuals={args.robot: individual},
         methods=tuple(args.methods),
-        command_limit=args.command_limit,
+        command_limit=limit,
     )
     seconds = time.perf_counter() - start
     table = Table(
         title=f"{args.robot}{' with feedback' if args.feedback else ''}: {args.targets} "
-        f"targets, seed {args.seed}, |g|_1 <= {args.command_limit:g}, {config} ({seconds:.0f} s)"
+        f"targets, seed {args.seed}, |g|_1 <= {limit:g}, {config} ({seconds:.0f} s)"
     )
     for column in ("method", "hits", "95 % interval", "falls", "other misses", "steps (mean)"):
         table.add_column(column)

@@ -21,6 +21,17 @@ YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
 #: Largest |g|_1 any controller here commands: the open-loop gait falls when several command
 #: components are large at once; with 0.6 ariane fell in 1 of 50 planned walks, 1.0 in 9 of 100.
 COMMAND_LIMIT = 0.6
+#: The same with the gait's trunk-attitude feedback on (``GaitConfig.feedback``): chosen by
+#: planned walks on targets of seed 3 (the report's are seed 1), both robots, caps 0.8-2.2
+#: (``benchmarks/planning_hits.py --feedback``, docs/planning.md).
+FEEDBACK_COMMAND_LIMIT = 1.3
+
+
+def limit_for(gait: GaitConfig) -> float:
+    """The largest |g|_1 the planners command to a robot with this gait."""
+    return FEEDBACK_COMMAND_LIMIT if gait.feedback else COMMAND_LIMIT
+
+
 GRID = np.linspace(-1.0, 1.0, 41)  # command grid, spacing 0.05
 SPACING = GRID[1] - GRID[0]
 _FAR = 1e3  # [m]: a footstep no goal is near, for commands the planner must not use
@@ -30,15 +41,18 @@ class FootstepModel:
     """A predictor tabulated over the command grid, per stepping leg: p = table[leg][i, j, k].
 
     Commands are kept within ``command_limit`` in the L1 norm, |g_sag| + |g_lat| + |g_turn|: the open
-    loop gait falls when several components are large at once (``COMMAND_LIMIT``).
+    loop gait falls when several components are large at once (``COMMAND_LIMIT``; with feedback
+    ``FEEDBACK_COMMAND_LIMIT``).
     """
 
     def __init__(
-        self, predictor: Predictor, gait: GaitConfig, command_limit: float = COMMAND_LIMIT
+        self, predictor: Predictor, gait: GaitConfig, command_limit: float | None = None
     ) -> None:
         require_target(predictor, FOOTPRINT, "the planner (it steps from where each foot landed)")
         self.predictor = predictor
         self.gait = gait
+        #: the largest |g|_1 of a command (``limit_for`` the gait by default)
+        command_limit = limit_for(gait) if command_limit is None else command_limit
         self.command_limit = command_limit
         n = len(GRID)
         #: interpolation needs no unwrapping of yaw along the grid: ``_fill`` keeps the footsteps'

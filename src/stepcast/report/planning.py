@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from stepcast.atomic import atomic_directory, write_json
 from stepcast.gait.cpg import LEGS
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
-from stepcast.plan.footstep_model import COMMAND_LIMIT, FootstepModel
+from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
 from stepcast.pool import pool_map, worker_pool
 from stepcast.predict.base import Predictor
@@ -74,7 +74,7 @@ def evaluate_planning(
     config: PlannerConfig | None = None,
     individuals: dict[str, Individual] | None = None,
     methods: tuple[str, ...] = METHODS,
-    command_limit: float = COMMAND_LIMIT,
+    command_limit: float | None = None,
 ) -> list[dict[str, object]]:
     """Every method on the same ``n_targets`` random targets for each robot; the same rows for
     any number of ``workers``.
@@ -86,7 +86,8 @@ def evaluate_planning(
         individuals: per robot, the individual that walks (``load_individual`` of the name when
             None): a gait with feedback walks with it.
         methods: which of ``METHODS`` to walk.
-        command_limit: the planners' largest |g|_1 (``footstep_model.COMMAND_LIMIT``).
+        command_limit: the planners' largest |g|_1 (``footstep_model.limit_for`` each robot's
+            gait when None).
 
     Returns:
         One row per walk (robot, method, target, steps, errors [m, rad], hit, fell).
@@ -107,7 +108,7 @@ def planning_jobs(
     config: PlannerConfig | None = None,
     individuals: dict[str, Individual] | None = None,
     methods: tuple[str, ...] = METHODS,
-    command_limit: float = COMMAND_LIMIT,
+    command_limit: float | None = None,
 ) -> list[tuple]:
     """The evaluation's jobs for ``_walks``, each planner built once and each robot settled once
     (in ``_shared``, which the jobs need in the process that runs them)."""

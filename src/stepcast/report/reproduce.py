@@ -24,6 +24,7 @@ from threadpoolctl import threadpool_limits
 from stepcast.atomic import atomic_directory, write_json, write_table
 from stepcast.errors import InvalidConfigError
 from stepcast.gait.control import GaitConfig
+from stepcast.plan.footstep_model import FEEDBACK_COMMAND_LIMIT
 from stepcast.pool import results, worker_pool
 from stepcast.predict.base import Predictor
 from stepcast.predict.fit import FittedModel, fit_predictor
@@ -53,9 +54,6 @@ METRICS_FORMAT = "stepcast-metrics/1"
 #: The learned model the planners use, for the target they need (the closed loop steps from where
 #: each foot landed): the best shipped model for dead reckoning (docs/predictors.md).
 PLANNING_MODEL = ("hybrid", "footprint")
-#: The planners' |g|_1 cap with feedback on, chosen from planned walks on tuning seeds
-#: (``benchmarks/planning_hits.py --feedback``, docs/gait.md).
-FEEDBACK_COMMAND_LIMIT = 0.6
 #: Fields of ``ReproduceConfig`` that ``metrics["config"]`` leaves out (``metrics["feedback"]``).
 _FEEDBACK_CONFIG = ("feedback", "feedback_command_limit")
 FEEDBACK_SUFFIX = "feedback"  # sessions and models with feedback: ``<robot>-feedback-...``
