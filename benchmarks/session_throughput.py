@@ -7,7 +7,9 @@ Baseline (the limit): the same compiled model, started in the same pose, stepped
 in the same chunks of ``substeps`` with the session's own recorded servo set-points replayed, and
 nothing else: no gait, no recording, no fall checks. The session figure is ``simulate_session``
 end to end (model compile, planning, loop, recording). The two alternate, and the ratio is the
-median of the ratios of each pair, so that machine noise hits both alike. Issue requirement:
+median of the ratios of each pair, so that machine noise hits both alike. Times are this process's
+CPU time (``time.process_time``): on a shared machine, time spent waiting for a core is not the
+code's. Issue requirement:
 ratio >= 0.9. With ``--feedback`` the gait with trunk-attitude feedback (the shipped gains) is
 measured too, against raw physics of its own set-points, in the same repeats; issue 13 asks its
 ratio to be at least 0.8 of the open loop's.
@@ -38,11 +40,11 @@ def raw_physics(individual, setpoints: np.ndarray, sim: SimulationConfig) -> flo
     data.qpos[:] = standing_pose(individual, model, index)
     mujoco.mj_forward(model, data)
     ctrl, substeps = index.actuators, sim.substeps
-    start = time.perf_counter()
+    start = time.process_time()
     for row in setpoints:
         data.ctrl[ctrl] = row
         mujoco.mj_step(model, data, nstep=substeps)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def main() -> None:
@@ -62,9 +64,9 @@ def main() -> None:
     times: dict[str, tuple[list[float], list[float]]] = {name: ([], []) for name in variants}
     for _ in range(args.repeats):
         for name, robot in variants.items():
-            start = time.perf_counter()
+            start = time.process_time()
             rec = simulate_session(robot, commands, sim, imu_rng=np.random.default_rng(1))
-            times[name][0].append(time.perf_counter() - start)
+            times[name][0].append(time.process_time() - start)
             times[name][1].append(raw_physics(robot, rec.joints_commanded, sim))
     print(f"robot {individual.name}, {args.seconds:g} simulated s, {args.repeats} repeats, medians")
     medians = {}
@@ -74,8 +76,8 @@ def main() -> None:
         session = args.seconds / statistics.median(session_times)
         raw = args.seconds / statistics.median(raw_times)
         print(f"{name}:")
-        print(f"  raw mj_step        : {raw:8.1f} simulated s per wall s")
-        print(f"  simulate_session   : {session:8.1f} simulated s per wall s")
+        print(f"  raw mj_step        : {raw:8.1f} simulated s per CPU s")
+        print(f"  simulate_session   : {session:8.1f} simulated s per CPU s")
         print(
             f"  ratio session / raw: {medians[name]:8.3f}   (median of pairs; "
             f"{min(ratios):.3f}-{max(ratios):.3f}; requirement >= 0.9 open loop)"

@@ -70,7 +70,7 @@ def test_the_default_gait_is_open_loop_and_feedback_is_a_config_change():
 def test_the_feedback_law_closed_form():
     fb = AttitudeFeedback(LAW, 0.01)
     fb.update(0.02, 0.10, 0.0, 0.0, 0.5)  # the first reading is the reference: no error
-    assert fb.terms[4:].tolist() == [0.0] * 6
+    assert fb.terms[4:] == [0.0] * 6
     fb.update(0.06, 0.04, 0.3, -0.2, 0.6)  # the right leg swings (its phase in [0, pi))
     # the reference is the mean of the readings until it has 1 / alpha = 50 of them
     ref_roll, ref_pitch = (0.02 + 0.06) / 2, (0.10 + 0.04) / 2
@@ -89,12 +89,12 @@ def test_the_feedback_law_closed_form():
     np.testing.assert_allclose(fb.terms[4:], expected, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(fb.terms[:4], [0.06, 0.04, 0.3, -0.2])
     # at the exchange the right foot lands and keeps its placement; the left one swings
-    placed = fb.terms[[5, 8]].copy()
+    placed = [fb.terms[5], fb.terms[8]]
     fb.update(0.06, 0.04, 0.3, -0.2, -3.0)
     assert fb.terms[5] == pytest.approx(placed[0] - 0.1 * fb.terms[6] / 0.3, abs=1e-15)
     assert fb.terms[8] == pytest.approx(placed[1] - 0.1 * fb.terms[9] / 0.4, abs=1e-15)
     fb.reset()
-    assert fb.readings == [0] and not fb.terms.any()
+    assert fb.readings == [0] and not any(fb.terms)
 
 
 @pytest.mark.parametrize(
@@ -162,8 +162,7 @@ def test_the_correction_is_the_leg_interface_of_the_corrected_leg_pose():
         pose[:, FOOT_ROLL] += foot_roll
         pose[:, PITCH] += [left_pitch, right_pitch]
         pose[:, FOOT_PITCH] += foot_pitch
-        out = np.empty(12)
-        fb.correct(joint_targets(g, phi, gait).reshape(12), out)
+        out = fb.correct(joint_targets(g, phi, gait).reshape(12))
         np.testing.assert_allclose(out, leg_to_joints(pose).reshape(12), rtol=0, atol=1e-12)
 
 

@@ -145,8 +145,7 @@ def test_one_tick_of_the_gait_chain_in_floats_is_the_array_chain():
 
     rng = np.random.default_rng(8)
     gait = GaitConfig()
-    out = np.empty(12)
     for _ in range(500):
         g, phi, act = rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi), rng.uniform(0, 1)
-        joint_targets_one(tuple(g.tolist()), phi, gait, act, out)
+        out = joint_targets_one(g.tolist(), phi, gait, act)
         np.testing.assert_allclose(out, joint_targets(g, phi, gait, act).reshape(12), atol=1e-15)

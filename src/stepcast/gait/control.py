@@ -8,7 +8,9 @@ the paper's symbols.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -305,36 +307,44 @@ def joint_targets(
 
 
 def joint_targets_one(
-    g: tuple[float, float, float],
-    phi: float,
-    config: GaitConfig,
-    activity: float,
-    out: NDArray[np.float64],
-) -> None:
-    """``joint_targets`` of one tick into ``out`` (12,), in plain floats: the gait loop of a gait
-    whose timing feedback moves the phase calls it every tick (the same numbers to rounding,
-    tests/test_gait.py). ``g`` must be valid (``validate_command``)."""
+    g: Sequence[float], phi: float, config: GaitConfig, activity: float
+) -> list[float]:
+    """``joint_targets`` of one tick as 12 plain floats (legs in ``cpg.LEGS`` order): the gait
+    loop of a gait whose timing feedback moves the phase calls it every tick (the same numbers
+    to rounding, tests/test_gait.py). ``g`` (3 floats) must be valid (``validate_command``)."""
     g_sag, g_lat, g_turn = g
-    c = config
+    lateral, halt_roll, sagittal, lean, turn, halt, lift, push, shift_amp, lead = _constants(config)
     # ``_leg_poses_from_waves`` for the two legs' own phases, then ``leg_to_joints``
-    shift = -activity * c.weight_shift * math.sin(wrap(phi) + c.weight_shift_lead)
-    for base, offset, s in ((0, math.pi, 1.0), (6, 0.0, -1.0)):
-        p = wrap(phi + offset)
-        ps = -math.cos(p) if p >= 0.0 else -1.0 - 2.0 * p / math.pi
+    pi, tau = math.pi, 2.0 * math.pi
+    shift = -activity * shift_amp * math.sin((phi + pi) % tau - pi + lead)
+    q: list[float] = []
+    for offset, s in ((pi, 1.0), (0.0, -1.0)):
+        p = (phi + offset + pi) % tau - pi
+        ps = -math.cos(p) if p >= 0.0 else -1.0 - 2.0 * p / pi
         pw = math.sin(p)
-        roll = c.lateral_gain * (ps * g_lat + s * abs(g_lat)) + s * c.halt_leg_roll + shift
-        pitch = -c.sagittal_gain * ps * g_sag - c.trunk_lean
-        yaw = c.turn_gain * (ps * g_turn + s * abs(g_turn))
-        eta = c.halt_extension + activity * (
-            c.lift_extension * max(pw, 0.0) + c.push_extension * min(pw, 0.0)
-        )
+        roll = lateral * (ps * g_lat + s * abs(g_lat)) + s * halt_roll + shift
+        pitch = -sagittal * ps * g_sag - lean
+        eta = halt + activity * (lift * max(pw, 0.0) + push * min(pw, 0.0))
         a = math.acos(1.0 - eta)
-        out[base] = yaw
-        out[base + 1] = roll
-        out[base + 2] = pitch - a
-        out[base + 3] = 2.0 * a
-        out[base + 4] = -c.trunk_lean - pitch - a
-        out[base + 5] = -roll
+        yaw = turn * (ps * g_turn + s * abs(g_turn))
+        q += (yaw, roll, pitch - a, 2.0 * a, -lean - pitch - a, -roll)
+    return q
+
+
+@functools.lru_cache(maxsize=64)
+def _constants(c: GaitConfig) -> tuple[float, ...]:
+    return (
+        c.lateral_gain,
+        c.halt_leg_roll,
+        c.sagittal_gain,
+        c.trunk_lean,
+        c.turn_gain,
+        c.halt_extension,
+        c.lift_extension,
+        c.push_extension,
+        c.weight_shift,
+        c.weight_shift_lead,
+    )
 
 
 def wrap(angle: float) -> float:

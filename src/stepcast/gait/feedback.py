@@ -34,9 +34,9 @@ Everything is plain floats, one tick at a time: the one loop over time calls it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
 from stepcast.geometry import TAU
 
@@ -98,7 +98,8 @@ class AttitudeFeedback:
         self.bins = max(1, round(gains["feedback_phase_bins"]))
         # each phase bin is visited once in ``bins`` ticks, on average: its low-pass is faster
         self.alpha = min(1.0, self.bins * dt / max(gains["feedback_reference_time"], dt))
-        self.terms = np.zeros(len(TERMS))
+        #: this tick's ``TERMS``, a list of floats (the one loop copies it into its record)
+        self.terms = [0.0] * len(TERMS)
         self.reset()
 
     def reset(self) -> None:
@@ -108,7 +109,7 @@ class AttitudeFeedback:
         self.readings = [0] * self.bins
         self.placement = [[0.0, 0.0], [0.0, 0.0]]  # per leg (cpg.LEGS): roll, pitch [rad]
         self.speedup = 0.0
-        self.terms[:] = 0.0
+        self.terms[:] = [0.0] * len(TERMS)
 
     def update(
         self, roll: float, pitch: float, roll_rate: float, pitch_rate: float, phase: float = 0.0
@@ -151,18 +152,19 @@ class AttitudeFeedback:
         t[6] = self.ankle_roll * u_roll
         t[9] = self.ankle_pitch * u_pitch
 
-    def correct(self, targets: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """``out`` = joint ``targets`` (12,) [rad] with the last corrections applied to both legs.
+    def correct(self, targets: Sequence[float]) -> list[float]:
+        """Joint ``targets`` (12 floats, or an array) [rad] with the last corrections applied.
 
         The leg interface is linear in the leg and foot angles (``leg_interface.leg_to_joints``):
         the hip takes the leg angle, the ankle the foot angle less the leg angle.
         """
-        t = self.terms.tolist()
+        t = self.terms
         foot_roll, foot_pitch = t[6], t[9]
-        out[:] = targets
+        q = targets.tolist() if isinstance(targets, np.ndarray) else list(targets)
         for leg, base in ((0, 0), (1, 6)):
             leg_roll, leg_pitch = t[4 + leg], t[7 + leg]
-            out[base + _HIP_ROLL] += leg_roll
-            out[base + _ANKLE_ROLL] += foot_roll - leg_roll
-            out[base + _HIP_PITCH] += leg_pitch
-            out[base + _ANKLE_PITCH] += foot_pitch - leg_pitch
+            q[base + _HIP_ROLL] += leg_roll
+            q[base + _ANKLE_ROLL] += foot_roll - leg_roll
+            q[base + _HIP_PITCH] += leg_pitch
+            q[base + _ANKLE_PITCH] += foot_pitch - leg_pitch
+        return q

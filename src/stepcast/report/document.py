@@ -574,13 +574,21 @@ def _feedback(m: dict) -> list[str]:
         f"Planning with feedback on, |g|_1 up to {fb['command_limit']:g} (open loop: "
         f"{COMMAND_LIMIT:g}), the same targets as above; a fall is a miss:",
         "",
-        "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | steps (median) |",
+        "| robot | method | hit (open loop) | falls (open loop) | hit, walks that did not fall | position mean / p95 | steps (median; open loop) |",
         "|---|---|---|---|---|---|---|",
     ]
+    open_plan = m["planning"]["summary"]
     for robot, methods in plan.items():
         for method, r in methods.items():
+            o = open_plan.get(robot, {}).get(method)
             lines.append(
-                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
+                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % "
+                f"({100 * o['hit_share']:.0f} %) | {r['falls']} ({o['falls']}) | "
+                f"{100 * r['hit_share_standing']:.0f} % | "
+                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
+                f"{r['steps_median']:.0f} ({o['steps_median']:.0f}) |"
+                if o is not None
+                else f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
                 f"{100 * r['hit_share_standing']:.0f} % | "
                 f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
                 f"{r['steps_median']:.0f} |"

@@ -21,7 +21,7 @@ _BLOCK = 1024
 def trunk_roll_pitch(R: NDArray[np.float64]) -> tuple[float, float]:
     """Roll and pitch [rad] of a body-to-world rotation ``R`` (9,), row-major: its Z-Y-X Euler
     angles, which do not depend on the heading."""
-    r6, r7, r8 = R[6:9].tolist()
+    r6, r7, r8 = R.item(6), R.item(7), R.item(8)
     return math.atan2(r7, r8), math.asin(max(-1.0, min(1.0, -r6)))
 
 
@@ -75,7 +75,7 @@ class Imu:
             omega: the trunk's angular velocity in its own frame (3,) [rad/s].
         """
         roll, pitch = trunk_roll_pitch(R)
-        wx, wy = omega[0:2].tolist()
+        wx, wy = omega.item(0), omega.item(1)
         self.past.append((roll, pitch, wx, wy))
         roll, pitch, wx, wy = self.past[0]  # the oldest kept: latency ticks ago
         if self._next == len(self._noise):

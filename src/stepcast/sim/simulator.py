@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -275,20 +275,19 @@ class Body:
             )
         self._bind()
 
-    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat", "_omega", "_corrected", "_retimed")
+    _VIEWS = ("_move", "_ctrl", "trunk_xpos", "trunk_xmat", "_omega", "_targets")
 
     def _bind(self) -> None:
         """The per-tick work's views into the data and scratch, bound once (MuJoCo never moves
         its arrays; a copy of the body binds its own, ``__setstate__``)."""
         self._move = np.empty(12)
+        self._targets = np.empty(12)
         actuators = self.index.actuators
         contiguous = np.array_equal(actuators, np.arange(actuators[0], actuators[0] + 12))
         self._ctrl = self.data.ctrl[actuators[0] : actuators[0] + 12] if contiguous else None
         self.trunk_xpos = self.data.xpos[self.index.trunk_body]  # (3,) view
         self.trunk_xmat = self.data.xmat[self.index.trunk_body]  # (9,) view
         self._omega = self.data.qvel[3:6]  # the free joint's angular velocity, trunk frame
-        self._corrected = np.empty(12)
-        self._retimed = np.empty(12)
 
     def __getstate__(self) -> dict[str, object]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
@@ -302,7 +301,7 @@ class Body:
         targets: NDArray[np.float64],
         frames: NDArray[np.float64] | None = None,
         phase: float = 0.0,
-        command: NDArray[np.float64] | None = None,
+        command: Sequence[float] | None = None,
         activity: float = 0.0,
     ) -> None:
         """One gait tick toward joint ``targets`` (12,) [rad], scheduled for gait ``phase`` [rad],
@@ -321,12 +320,10 @@ class Body:
             if feedback.timing and activity > 0.0 and command is not None:
                 self.phase_offset += self.phase_per_tick * feedback.speedup
                 self.phase = wrap(phase + self.phase_offset)
-                g0, g1, g2 = command.tolist()
-                joint_targets_one((g0, g1, g2), self.phase, self.gait, activity, self._retimed)
-                targets = self._retimed
+                targets = joint_targets_one(command, self.phase, self.gait, activity)
             feedback.update(*reading, self.phase)
-            feedback.correct(targets, self._corrected)
-            targets = self._corrected
+            self._targets[:] = feedback.correct(targets)  # one conversion to an array
+            targets = self._targets
         # setpoint += clip(targets - setpoint, -max_move, max_move), without np.clip's overhead
         np.subtract(targets, self.setpoint, out=move)
         np.maximum(move, -self.max_move, out=move)
@@ -533,14 +530,14 @@ def session_chunks(
         rows = np.empty((b - a, gather.size))  # what each tick records, in ``gather``'s order
         commanded = rec.joints_commanded
         terms = rec.feedback
-        phases = rec.phase.tolist()
+        phases, commands, acts = rec.phase.tolist(), rec.command.tolist(), activity.tolist()
         retimed = feedback is not None and feedback.timing != 0.0  # the phase is the gait's own
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
             frames = markers[frame : frame + chunks] if captured else None
             if retimed:
-                body.tick(targets[j], frames, phases[j], rec.command[j], float(activity[j]))
+                body.tick(targets[j], frames, phases[j], commands[j], acts[j])
                 rec.phase[j] = body.phase
             else:
                 body.tick(targets[j], frames, phases[j])
@@ -576,7 +573,8 @@ def session_chunks(
                         gait,
                         sim,
                     )
-                    phases = rec.phase.tolist()
+                    phases, commands = rec.phase.tolist(), rec.command.tolist()
+                    acts = activity.tolist()
             elif cos_tilt < cos_stumble:
                 if not stumbling:
                     stumbles.append(float(rec.time[j]))

@@ -105,7 +105,7 @@ class Walker:
     ) -> list[int]:
         """The tick of a scheduled ``command``, ``phase``, joint ``targets`` (12,) and
         ``activity``; the phase the gait used is the body's (timing feedback moves it)."""
-        self.body.tick(targets, None, phase, command, activity)
+        self.body.tick(targets, None, phase, command.tolist(), activity)
         self.g, self.phase = command, self.body.phase
         if self.body.fallen():
             raise FellError(f"the robot fell at t = {self.time + self.sim.gait_dt:.2f} s")
