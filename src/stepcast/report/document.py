@@ -98,7 +98,8 @@ def write_figures(folder: Path, results: Results) -> None:
         for column, robot in enumerate(robots):
             for row, quantity in enumerate(("per_step", "drift_5s")):
                 plot_feedback(feedback["robots"][robot], quantity, axes[row, column])
-                axes[row, column].set_title(f"{robot}: {quantity.replace('_', ' ')}")
+                title = "per-step error" if quantity == "per_step" else "5-s drift"
+                axes[row, column].set_title(f"{robot}: {title}")
         save_figure(fig, folder / "feedback.png")
 
 

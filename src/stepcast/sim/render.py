@@ -20,7 +20,7 @@ from stepcast.errors import RenderError
 from stepcast.robot.individuals import Individual
 from stepcast.sim.animation import GifStream, Mp4Stream
 from stepcast.sim.commands import CommandSchedule, random_commands
-from stepcast.sim.session import METADATA
+from stepcast.sim.session import IMU_STREAM, METADATA
 from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 
@@ -32,9 +32,11 @@ def _frames(
     size: tuple[int, int],
     sink: Callable[[NDArray[np.uint8]], None],
     progress: Callable[[int, int], None] | None = None,
+    imu_rng: np.random.Generator | None = None,
 ) -> None:
     """Simulate ``commands`` and hand every ``every``-th gait tick, rendered from the tracking
-    camera, to ``sink`` as it is rendered (nothing accumulates)."""
+    camera, to ``sink`` as it is rendered (nothing accumulates); ``imu_rng`` is the IMU's
+    generator for a gait with feedback."""
     width, height = size
     renderers: list[mujoco.Renderer] = []
 
@@ -52,7 +54,13 @@ def _frames(
 
     try:
         simulate_session(
-            individual, commands, sim, progress=progress, on_frame=grab, frame_every=every
+            individual,
+            commands,
+            sim,
+            progress=progress,
+            on_frame=grab,
+            frame_every=every,
+            imu_rng=imu_rng,
         )
     finally:
         for renderer in renderers:
@@ -114,13 +122,14 @@ def render_session(
     n = min(len(commands), round(seconds / sim.gait_dt))
     every = max(1, round(1.0 / (fps * sim.gait_dt)))
     delay = every * sim.gait_dt  # [s] per frame
+    imu = np.random.default_rng([seed, IMU_STREAM])  # the session's IMU: the same walk
     with atomic_file(Path(out)) as tmp:
         if Path(out).suffix.lower() == ".mp4":
             with Mp4Stream(tmp, size, 1.0 / delay) as stream:
-                _frames(individual, commands[:n], sim, every, size, stream.add, progress)
+                _frames(individual, commands[:n], sim, every, size, stream.add, progress, imu)
         else:
             with tmp.open("wb") as f, GifStream(f, size, delay) as stream:
-                _frames(individual, commands[:n], sim, every, size, stream.add, progress)
+                _frames(individual, commands[:n], sim, every, size, stream.add, progress, imu)
     return Path(out)
 
 

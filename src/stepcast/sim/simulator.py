@@ -530,8 +530,9 @@ def session_chunks(
         rows = np.empty((b - a, gather.size))  # what each tick records, in ``gather``'s order
         commanded = rec.joints_commanded
         terms = rec.feedback
-        phases, commands, acts = rec.phase.tolist(), rec.command.tolist(), activity.tolist()
         retimed = feedback is not None and feedback.timing != 0.0  # the phase is the gait's own
+        phases = rec.phase.tolist()
+        commands, acts = (rec.command.tolist(), activity.tolist()) if retimed else ([], [])
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
@@ -573,8 +574,9 @@ def session_chunks(
                         gait,
                         sim,
                     )
-                    phases, commands = rec.phase.tolist(), rec.command.tolist()
-                    acts = activity.tolist()
+                    phases = rec.phase.tolist()
+                    if retimed:
+                        commands, acts = rec.command.tolist(), activity.tolist()
             elif cos_tilt < cos_stumble:
                 if not stumbling:
                     stumbles.append(float(rec.time[j]))
