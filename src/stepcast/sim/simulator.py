@@ -446,7 +446,7 @@ CHUNK_SECONDS = 60.0
 def _plan(
     rec: SessionRecord,
     targets: NDArray[np.float64],
-    activity: NDArray[np.float64],
+    activity: NDArray[np.float64] | None,
     command_target: NDArray[np.float64],
     a: int,
     b: int,
@@ -463,7 +463,8 @@ def _plan(
     rec.command[k - a :], rec.phase[k - a :], targets[k - a :] = gait_schedule(
         command_target[k:b], gait, sim, g_start=g_start, walked=walked, settle=standing
     )
-    activity[k - a :] = gait_activity(b - k, sim, walked, standing)
+    if activity is not None:  # the gait's activity, for timing feedback
+        activity[k - a :] = gait_activity(b - k, sim, walked, standing)
 
 
 def session_chunks(
@@ -522,7 +523,8 @@ def session_chunks(
         rec.falls, rec.stumbles = falls, stumbles
         targets = np.empty((b - a, 12))
 
-        activity = np.empty(b - a)
+        retimed = body.feedback is not None and body.feedback.timing != 0.0  # its own phase
+        activity = np.empty(b - a) if retimed else None
         _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, gait, sim)
         rec.valid[: max(0, invalid_until - a)] = False
         markers = rec.markers
@@ -530,9 +532,11 @@ def session_chunks(
         rows = np.empty((b - a, gather.size))  # what each tick records, in ``gather``'s order
         commanded = rec.joints_commanded
         terms = rec.feedback
-        retimed = feedback is not None and feedback.timing != 0.0  # the phase is the gait's own
-        phases = rec.phase.tolist()
-        commands, acts = (rec.command.tolist(), activity.tolist()) if retimed else ([], [])
+        # the feedback reads the phase, timing feedback also the command and activity, as floats
+        phases = rec.phase.tolist() if feedback is not None else []
+        commands, acts = (
+            (rec.command.tolist(), activity.tolist()) if activity is not None else ([], [])
+        )
         for k in range(a, b):
             j = k - a
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
@@ -540,8 +544,10 @@ def session_chunks(
             if retimed:
                 body.tick(targets[j], frames, phases[j], commands[j], acts[j])
                 rec.phase[j] = body.phase
-            else:
+            elif feedback is not None:
                 body.tick(targets[j], frames, phases[j])
+            else:
+                body.tick(targets[j], frames)
             frame += chunks if captured else 0
 
             commanded[j] = body.setpoint
@@ -574,8 +580,8 @@ def session_chunks(
                         gait,
                         sim,
                     )
-                    phases = rec.phase.tolist()
-                    if retimed:
+                    phases = rec.phase.tolist() if feedback is not None else []
+                    if activity is not None:
                         commands, acts = rec.command.tolist(), activity.tolist()
             elif cos_tilt < cos_stumble:
                 if not stumbling:
