@@ -71,3 +71,7 @@ def test_simulation_config_is_validated():
         SimulationConfig(gait_dt=0.003)
     with pytest.raises(InvalidConfigError, match="physics_dt"):
         SimulationConfig(physics_dt=-1)
+    with pytest.raises(InvalidConfigError, match=r"imu_latency=0\.015 s; valid: 0 to 0\.2 s"):
+        SimulationConfig(imu_latency=0.015)  # not a whole number of 10 ms ticks
+    with pytest.raises(InvalidConfigError, match="imu_noise"):
+        SimulationConfig(imu_noise=float("nan"))
