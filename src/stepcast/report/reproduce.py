@@ -216,46 +216,12 @@ def simulate_sessions(config: ReproduceConfig, folder: Path) -> tuple[list[Path]
     return paths[:n], paths[n:]
 
 
-def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, float]]:
+def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, dict]]:
+    """The steps of every session, and its step detection against ground truth."""
     from stepcast.sim.session import detection_report, session_steps
 
-    return session_steps(Path(directory)), detection_report(Path(directory))
-
-
-def _extracted(
-    directories: list[Path], workers: int
-) -> list[tuple[pd.DataFrame, dict[str, float]]]:
-    """Steps and step detection of each session, in ``workers`` processes."""
-    if workers > 1 and len(directories) > 1:
-        with worker_pool(min(workers, len(directories))) as pool:
-            return results([pool.submit(_extract_one, str(d)) for d in directories])
-    return [_extract_one(str(d)) for d in directories]
-
-
-def _tables(
-    directories: list[Path], found: list[tuple[pd.DataFrame, dict[str, float]]]
-) -> tuple[pd.DataFrame, dict[str, dict]]:
-    steps = pd.concat([f[0] for f in found], ignore_index=True)
-    return steps, {d.name: f[1] for d, f in zip(directories, found, strict=True)}
-
-
-def extract_sessions(
-    directories: list[Path], workers: int = 1
-) -> tuple[pd.DataFrame, dict[str, dict]]:
-    """The steps of every session, and its step detection against ground truth; the sessions in
-    ``workers`` processes (the same tables for any number)."""
-    return _tables(directories, _extracted(directories, workers))
-
-
-def _extract_all(
-    sessions: tuple[list[Path], list[Path]], workers: int
-) -> tuple[tuple[pd.DataFrame, dict], tuple[pd.DataFrame, dict] | None]:
-    """``extract_sessions`` of the open-loop and of the feedback sessions, all in one pool; each
-    mode's table of its own (the feedback steps have columns the open loop's lack)."""
-    open_loop, feedback = sessions
-    found = _extracted([*open_loop, *feedback], workers)
-    n = len(open_loop)
-    return _tables(open_loop, found[:n]), (_tables(feedback, found[n:]) if feedback else None)
+    steps = pd.concat([session_steps(d) for d in directories], ignore_index=True)
+    return steps, {d.name: detection_report(d) for d in directories}
 
 
 def run_experiments(
@@ -420,13 +386,15 @@ def reproduce(
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
         (tmp / "sessions").mkdir()
         sessions = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
-        extracted = stages.run("steps", lambda: _extract_all(sessions, config.workers))
-        (all_steps, detection), with_feedback_steps = extracted
+        directories = sessions[0]
+        all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
         write_table(all_steps, tmp / "steps.parquet")
         steps = usable_steps(all_steps)
         feedback_steps = None
-        if with_feedback_steps is not None:
-            all_fb, detection_fb = with_feedback_steps
+        if config.feedback:
+            all_fb, detection_fb = stages.run(
+                "steps, feedback", lambda: extract_sessions(sessions[1])
+            )
             write_table(all_fb, tmp / "steps-feedback.parquet")
             feedback_steps = usable_steps(all_fb)
         rng = np.random.default_rng(config.seed)
