@@ -90,23 +90,23 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_robot_file_with_feedback_gains_out_of_range_exits_2(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[dimensions\nthigh_length = 0.1", "not valid TOML"),
+        (
+            "[gait]\nfeedback_timing = 50.0\n",
+            "feedback_timing=50.0 is out of range; valid: -20.0 to 20.0",
+        ),
+    ],
+)
+def test_malformed_robot_file_exits_2(tmp_path, capsys, text, message):
     robot = tmp_path / "robot.toml"
-    robot.write_text("[gait]\nfeedback_timing = 50.0\n")
+    robot.write_text(text)
     out = tmp_path / "never"
     assert main(["walk", "--robot", str(robot), "--minutes", "0.1", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "feedback_timing=50.0 is out of range; valid: -20.0 to 20.0" in err
-    assert len(err.strip().splitlines()) == 1 and not out.exists()
-
-
-def test_malformed_robot_file_exits_2(tmp_path, capsys):
-    robot = tmp_path / "robot.toml"
-    robot.write_text("[dimensions\nthigh_length = 0.1")
-    out = tmp_path / "never"
-    assert main(["walk", "--robot", str(robot), "--minutes", "0.1", "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "not valid TOML" in err and len(err.strip().splitlines()) == 1
+    assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 

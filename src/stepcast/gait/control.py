@@ -347,11 +347,6 @@ def _constants(c: GaitConfig) -> tuple[float, ...]:
     )
 
 
-def wrap(angle: float) -> float:
-    """``geometry.wrap_angle`` of one float: the angle in [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def halt_pose(config: GaitConfig) -> NDArray[np.float64]:
     """Joint angles of the halt pose (standing, gait inactive), shape (2, 6), in [rad]."""
     return joint_targets(np.zeros(3), 0.0, config, activity=0.0)

@@ -347,14 +347,14 @@ def run_feedback(
         methods=PLANNERS,
         command_limit=config.feedback_command_limit,
     )
+    planning = Planning(summarise_planning(rows), rows)
     metrics = {
         "gains": next(iter(walkers.values())).gait.feedback_gains,
         "command_limit": config.feedback_command_limit,
         "robots": per_robot,
-        "planning": {"summary": summarise_planning(rows)},
+        "planning": {"summary": planning.summary},
     }
-    usable = feedback_steps
-    return Feedback(metrics, usable, Planning(summarise_planning(rows), rows))
+    return Feedback(metrics, feedback_steps, planning)
 
 
 def _jsonable(value: object) -> object:

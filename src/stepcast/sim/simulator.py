@@ -28,7 +28,6 @@ from stepcast.gait.control import (
     joint_targets_one,
     limit_rate,
     validate_command,
-    wrap,
 )
 from stepcast.gait.cpg import LEGS, support_leg
 from stepcast.gait.feedback import TERMS, AttitudeFeedback
@@ -319,7 +318,7 @@ class Body:
             reading = self.imu.read(self.trunk_xmat, self._omega)  # type: ignore[union-attr]
             if feedback.timing and activity > 0.0 and command is not None:
                 self.phase_offset += self.phase_per_tick * feedback.speedup
-                self.phase = wrap(phase + self.phase_offset)
+                self.phase = wrap_angle(phase + self.phase_offset)
                 targets = joint_targets_one(command, self.phase, self.gait, activity)
             feedback.update(*reading, self.phase)
             self._targets[:] = feedback.correct(targets)  # one conversion to an array
@@ -503,6 +502,7 @@ def session_chunks(
     body = Body(individual, sim, imu_rng)
     model, data, index = body.model, body.data, body.index
     feedback = body.feedback
+    retimed = feedback is not None and feedback.timing != 0.0  # the gait walks its own phase
     chunks, ticks_per_frame = sim.capture_schedule
     per_chunk = ticks_per_frame * max(1, round(chunk_seconds / sim.gait_dt / ticks_per_frame))
     every_tick = (chunks, ticks_per_frame) == (1, 1)  # a capture frame per tick: in the row
@@ -523,7 +523,6 @@ def session_chunks(
         rec.falls, rec.stumbles = falls, stumbles
         targets = np.empty((b - a, 12))
 
-        retimed = body.feedback is not None and body.feedback.timing != 0.0  # its own phase
         activity = np.empty(b - a) if retimed else None
         _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, gait, sim)
         rec.valid[: max(0, invalid_until - a)] = False
