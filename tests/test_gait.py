@@ -139,12 +139,13 @@ def test_rate_limit_is_the_plain_recursion_bit_for_bit(rng):
         np.testing.assert_array_equal(limit_rate(target, 0.01, 0.5, (0.2, -0.7, 0.05)), expected)
 
 
-def test_one_tick_of_the_gait_chain_in_floats_is_the_array_chain():
+@pytest.mark.parametrize("ratio", [1.0, 1.0013636])  # stepcast's legs, the OP3's
+def test_one_tick_of_the_gait_chain_in_floats_is_the_array_chain(ratio):
     """``joint_targets_one`` (the gait loop of timing feedback) is ``joint_targets`` to rounding."""
     from stepcast.gait.control import joint_targets_one
 
     rng = np.random.default_rng(8)
-    gait = GaitConfig()
+    gait = GaitConfig(thigh_shank_ratio=ratio)
     for _ in range(500):
         g, phi, act = rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi), rng.uniform(0, 1)
         out = joint_targets_one(g.tolist(), phi, gait, act)

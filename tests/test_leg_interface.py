@@ -78,3 +78,33 @@ def test_sign_convention_is_pinned():
     assert sole[0] < -0.05  # positive leg pitch swings the foot backward
     sole, _ = leg_forward_kinematics(leg_to_joints([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]), leg=0)
     assert sole[1] > NOMINAL.hip_offset_y + 0.05  # positive roll moves the foot left
+
+
+@pytest.mark.parametrize("ratio", [0.7, 1.0013636, 1.4])
+def test_unequal_segments_round_trip_and_place_the_ankle_on_the_leg_line(rng, ratio):
+    """With thigh a = ratio x shank b, the hip-to-ankle line has length (a + b)(1 - eta) and
+    points along the leg angle's pitch, whatever the ratio (planar leg: roll and yaw 0)."""
+    pose = random_leg_poses(rng, 500)
+    np.testing.assert_allclose(joints_to_leg(leg_to_joints(pose, ratio), ratio), pose, atol=1e-12)
+    pose[:, :3] = 0.0
+    pose[:, 1] = rng.uniform(-0.5, 0.5, 500)  # pitch
+    q = leg_to_joints(pose, ratio)
+    a, b = ratio / (1 + ratio), 1 / (1 + ratio)
+    thigh = q[:, HIP_PITCH]
+    shank = thigh + q[:, KNEE]
+    # positive pitch swings the foot back (-x); z down
+    ankle = np.column_stack(
+        [-a * np.sin(thigh) - b * np.sin(shank), -a * np.cos(thigh) - b * np.cos(shank)]
+    )
+    np.testing.assert_allclose(np.hypot(*ankle.T), 1 - pose[:, EXTENSION], atol=1e-12)
+    np.testing.assert_allclose(np.arctan2(-ankle[:, 0], -ankle[:, 1]), pose[:, 1], atol=1e-12)
+
+
+def test_ratio_one_is_the_papers_leg_bit_for_bit(rng):
+    from stepcast.gait.leg_interface import segment_angles
+
+    pose = random_leg_poses(rng, 200)
+    np.testing.assert_array_equal(leg_to_joints(pose, 1.0), leg_to_joints(pose))
+    thigh, shank = segment_angles(1 - pose[:, EXTENSION], 1.0)
+    np.testing.assert_allclose(thigh, shank, atol=1e-12)
+    np.testing.assert_allclose(thigh, np.arccos(1 - pose[:, EXTENSION]), atol=1e-12)

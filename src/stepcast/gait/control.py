@@ -26,6 +26,7 @@ from stepcast.gait.leg_interface import (
     ROLL,
     YAW,
     leg_to_joints,
+    segment_angles,
 )
 
 COMMAND_FIELDS: tuple[str, ...] = ("sagittal", "lateral", "turn")
@@ -104,6 +105,9 @@ class GaitConfig:
     trunk_lean: float = 0.084
     #: Largest change of any command component per second [1/s] (1/s fell in a prototype).
     command_rate_limit: float = 0.5
+    #: The leg interface's leg: thigh length over shank length (1: the paper's equal segments;
+    #: the robot's own for an imported robot) [1].
+    thigh_shank_ratio: float = 1.0
     # Trunk-attitude feedback (``gait.feedback``): all gains 0, the default, is the paper's open
     # loop. The leg and foot angles move by gain x (tilt error + rate time x tilt rate).
     #: swing leg: leg roll per rad of trunk roll error, the foot's placement [rad/rad]
@@ -146,6 +150,7 @@ class GaitConfig:
             "weight_shift_lead": (-1.5, 1.5),
             "trunk_lean": (-0.3, 0.5),
             "command_rate_limit": (0.01, 100.0),
+            "thigh_shank_ratio": (0.5, 2.0),
             "feedback_step_roll": (-3.0, 3.0),
             "feedback_step_pitch": (-3.0, 3.0),
             "feedback_hip_roll": (-3.0, 3.0),
@@ -303,7 +308,7 @@ def joint_targets(
     g: ArrayLike, phi: ArrayLike, config: GaitConfig, activity: ArrayLike = 1.0
 ) -> NDArray[np.float64]:
     """The gait chain (DESIGN 3.4): joint angles of both legs, shape (..., 2, 6), in [rad]."""
-    return leg_to_joints(leg_poses(g, phi, config, activity))
+    return leg_to_joints(leg_poses(g, phi, config, activity), config.thigh_shank_ratio)
 
 
 def joint_targets_one(
@@ -313,7 +318,9 @@ def joint_targets_one(
     loop of a gait whose timing feedback moves the phase calls it every tick (the same numbers
     to rounding, tests/test_gait.py). ``g`` (3 floats) must be valid (``validate_command``)."""
     g_sag, g_lat, g_turn = g
-    lateral, halt_roll, sagittal, lean, turn, halt, lift, push, shift_amp, lead = _constants(config)
+    lateral, halt_roll, sagittal, lean, turn, halt, lift, push, shift_amp, lead, ratio = _constants(
+        config
+    )
     # ``_leg_poses_from_waves`` for the two legs' own phases, then ``leg_to_joints``
     pi, tau = math.pi, 2.0 * math.pi
     shift = -activity * shift_amp * math.sin((phi + pi) % tau - pi + lead)
@@ -325,9 +332,12 @@ def joint_targets_one(
         roll = lateral * (ps * g_lat + s * abs(g_lat)) + s * halt_roll + shift
         pitch = -sagittal * ps * g_sag - lean
         eta = halt + activity * (lift * max(pw, 0.0) + push * min(pw, 0.0))
-        a = math.acos(1.0 - eta)
+        if ratio == 1.0:
+            a = b = math.acos(1.0 - eta)
+        else:
+            a, b = (float(x) for x in segment_angles(1.0 - eta, ratio))
         yaw = turn * (ps * g_turn + s * abs(g_turn))
-        q += (yaw, roll, pitch - a, 2.0 * a, -lean - pitch - a, -roll)
+        q += (yaw, roll, pitch - a, a + b, -lean - pitch - b, -roll)
     return q
 
 
@@ -344,6 +354,7 @@ def _constants(c: GaitConfig) -> tuple[float, ...]:
         c.push_extension,
         c.weight_shift,
         c.weight_shift_lead,
+        c.thigh_shank_ratio,
     )
 
 
