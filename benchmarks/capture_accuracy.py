@@ -17,8 +17,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.robot.individuals import load_individual
 from stepcast.sim.capture import CaptureConfig
+from stepcast.sim.robots import load_robot
 from stepcast.sim.session import detection_report, walk_session
 
 
@@ -29,7 +29,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.5, 2.0], help="[mm]")
     args = parser.parse_args()
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     table = Table(
         title=f"{individual.name}, {args.minutes:g} min, seed {args.seed}: detection vs truth"
     )

@@ -25,7 +25,7 @@ from rich.table import Table
 from stepcast.predict.models import MODELS, TARGETS, TermPredictor, target_values
 from stepcast.predict.odometry import HORIZONS, chain, cross_validated_drift
 from stepcast.predict.validation import step_arrays, usable_steps
-from stepcast.robot.individuals import load_individual
+from stepcast.sim.robots import load_robot
 from stepcast.sim.session import session_steps, walk_session
 
 
@@ -45,13 +45,13 @@ def main() -> None:
             parts = []
             for robot in args.robots:
                 out = Path(folder) / f"{robot}-{args.seed}"
-                walk_session(load_individual(robot), args.minutes, args.seed, out)
+                walk_session(load_robot(robot), args.minutes, args.seed, out)
                 parts.append(session_steps(out))
             steps = usable_steps(pd.concat(parts, ignore_index=True))
     models = [(m, t) for m in MODELS for t in TARGETS]
     for robot in args.robots:
         mine = steps[steps["robot"] == robot].reset_index(drop=True)
-        gait = load_individual(robot).gait
+        gait = load_robot(robot).gait
         result = cross_validated_drift(mine, gait, models)
         base = result["kinematic/paper"]
         table = Table(title=f"{robot}: drift after each horizon, cm / deg (ratio to kinematic)")
@@ -76,7 +76,7 @@ def main() -> None:
         console.print(f"windows per horizon: {windows}")
     # runtime: dead reckoning of a 10-minute log with a fitted model
     g, leg, _, _ = step_arrays(steps)
-    model = TermPredictor("hybrid", "footprint", load_individual(args.robots[0]).gait)
+    model = TermPredictor("hybrid", "footprint", load_robot(args.robots[0]).gait)
     model.fit(g, leg, target_values(steps, "footprint"))
     reps = max(1, int(np.ceil(600.0 / max(1.0, steps["time"].max()))))  # about 10 minutes
     g10, leg10 = np.tile(g, (reps, 1)), np.tile(leg, reps)

@@ -18,8 +18,8 @@ import time
 import mujoco
 import numpy as np
 
-from stepcast.robot.individuals import load_individual
 from stepcast.sim.commands import random_commands
+from stepcast.sim.robots import load_robot
 from stepcast.sim.simulator import Body, SimulationConfig, simulate_session
 
 STAGES = (
@@ -42,7 +42,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     args = parser.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     sim = SimulationConfig()
     commands, _ = random_commands(args.seconds, sim.gait_dt, np.random.default_rng(1))
     setpoints = simulate_session(individual, commands, sim).joints_commanded

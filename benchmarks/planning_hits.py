@@ -32,7 +32,7 @@ from stepcast.plan.footstep_model import limit_for
 from stepcast.plan.planner import PlannerConfig
 from stepcast.predict import KinematicPredictor, load_model
 from stepcast.report.planning import METHODS, evaluate_planning, summarise_planning
-from stepcast.robot.individuals import load_individual
+from stepcast.sim.robots import load_robot
 
 
 def wilson(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -71,7 +71,7 @@ def main() -> None:
         if name.endswith("_yaw"):
             changes[name] = math.radians(changes[name])  # given in degrees
     config = PlannerConfig(**changes)
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     name = f"{args.robot}-footprint.json"
     if args.feedback:
         individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())

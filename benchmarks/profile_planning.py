@@ -17,7 +17,7 @@ import time
 
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.report.planning import METHODS, _walks, planning_jobs
-from stepcast.robot.individuals import load_individual
+from stepcast.sim.robots import load_robot
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=10)
     args = parser.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    kinematic = KinematicPredictor(load_individual(args.robot).gait)
+    kinematic = KinematicPredictor(load_robot(args.robot).gait)
     predictors = {args.robot: {"learned": kinematic, "kinematic": kinematic}}
     wanted = METHODS[1] if args.method == "kinematic" else METHODS[2]
     jobs = [j for j in planning_jobs(predictors, args.targets, args.seed) if j[1] == wanted]

@@ -26,9 +26,9 @@ import time
 import mujoco
 import numpy as np
 
-from stepcast.robot.individuals import load_individual
 from stepcast.sim.commands import random_commands
 from stepcast.sim.mjcf import ModelIndex, load_model
+from stepcast.sim.robots import load_robot
 from stepcast.sim.simulator import SimulationConfig, simulate_session, standing_pose
 
 
@@ -55,7 +55,7 @@ def main() -> None:
     parser.add_argument("--feedback", action="store_true", help="also the gait with feedback")
     args = parser.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     variants = {"open loop": individual}
     if args.feedback:
         variants["feedback"] = dataclasses.replace(individual, gait=individual.gait.with_feedback())

@@ -19,8 +19,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from stepcast.robot.individuals import load_individual
 from stepcast.sim.commands import random_commands
+from stepcast.sim.robots import load_robot
 from stepcast.sim.session import IMU_STREAM, truth_table
 from stepcast.sim.simulator import SimulationConfig, simulate_session
 
@@ -30,7 +30,7 @@ def session(
 ) -> tuple:
     """One session: falls, stumbles, steps, valid share, wall time [s]; ``feedback`` True is the
     shipped feedback, a dict those feedback gains."""
-    individual = load_individual(robot)
+    individual = load_robot(robot)
     if feedback:
         gains = None if feedback is True else feedback
         individual = dataclasses.replace(individual, gait=individual.gait.with_feedback(gains))

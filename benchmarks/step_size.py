@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from stepcast.geometry import quat_yaw
-from stepcast.robot.individuals import load_individual
+from stepcast.sim.robots import load_robot
 from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 COMMANDS = {
@@ -35,7 +35,7 @@ def main() -> None:
     parser.add_argument("--robot", default="ariane")
     parser.add_argument("--seconds", type=float, default=16.0)
     args = parser.parse_args()
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     sim = SimulationConfig()
     start = round(5.0 / sim.gait_dt)
     table = Table(title=f"{individual.name}: displacement per step at full command")

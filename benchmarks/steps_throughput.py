@@ -22,7 +22,7 @@ from stepcast.gait.control import GaitConfig
 from stepcast.mocap.c3d import read_c3d
 from stepcast.mocap.groups import GroupMap
 from stepcast.mocap.steps import extract_steps
-from stepcast.robot.individuals import load_individual
+from stepcast.sim.robots import load_robot
 from stepcast.sim.session import C3D, GAIT_LOG, walk_session
 from stepcast.sim.simulator import SimulationConfig
 
@@ -37,7 +37,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "long"
         start = time.perf_counter()
-        walk_session(load_individual("ariane"), args.minutes, 1, out, sim)
+        walk_session(load_robot("ariane"), args.minutes, 1, out, sim)
         print(
             f"made a {args.minutes:g}-minute {args.rate:g} Hz session in {time.perf_counter() - start:.1f} s"
         )

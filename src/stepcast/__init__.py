@@ -37,6 +37,7 @@ _EXPORTS = {
     "GaitConfig": "stepcast.gait.control",
     "Individual": "stepcast.robot.individuals",
     "load_individual": "stepcast.robot.individuals",
+    "load_robot": "stepcast.sim.robots",
     "simulate_session": "stepcast.sim.simulator",
     "walk_session": "stepcast.sim.session",
     "session_steps": "stepcast.sim.session",

@@ -163,9 +163,9 @@ def _individual(args: argparse.Namespace):  # -> Individual
     """The robot of ``--robot``, with the shipped trunk-attitude feedback if ``--feedback``."""
     import dataclasses
 
-    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.robots import load_robot
 
-    individual = load_individual(args.robot)
+    individual = load_robot(args.robot)
     if getattr(args, "feedback", False):
         individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
     return individual
@@ -176,7 +176,8 @@ def _walk_arguments(sub: argparse._SubParsersAction) -> None:
     walk.add_argument(
         "--robot",
         default="ariane",
-        help="ariane, conny, random:SEED or a robot .toml file (default: ariane)",
+        help="ariane, conny, random:SEED, op3, op3:worn, op3:random:SEED, an MJCF .xml, or a "
+        "robot .toml file (default: ariane)",
     )
     walk.add_argument("--minutes", type=_positive_float, default=5.0, help="session length [min]")
     walk.add_argument("--seed", type=_seed, default=1, help="random seed of the commands")
@@ -493,7 +494,7 @@ def _steps(args: argparse.Namespace) -> int:
 
     from stepcast.atomic import write_table
     from stepcast.mocap.steps import StepDetector, recording_steps
-    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.robots import load_robot
     from stepcast.sim.session import session_steps
 
     settings = {
@@ -533,7 +534,7 @@ def _steps(args: argparse.Namespace) -> int:
     ]
     _claim(args, "file", inputs)
     if files:
-        gait = load_individual(args.robot).gait if args.robot else None
+        gait = load_robot(args.robot).gait if args.robot else None
         steps = recording_steps(
             files[0],
             args.groups,
@@ -569,7 +570,7 @@ def _fit(args: argparse.Namespace) -> int:
     from stepcast.mocap.steps import read_table
     from stepcast.predict.fit import fit_predictor
     from stepcast.predict.validation import usable_steps
-    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.robots import load_robot
 
     _claim(args, "file", [args.steps])
     steps = usable_steps(read_table(args.steps, "steps table"))
@@ -579,7 +580,7 @@ def _fit(args: argparse.Namespace) -> int:
             f"the steps come from {len(robots)} robots ({', '.join(robots) or 'none named'}); "
             "name the one whose configuration c the model is for with --robot"
         )
-    individual = load_individual(args.robot or robots[0])
+    individual = load_robot(args.robot or robots[0])
     named = [r for r in robots if r]
     if named and individual.name not in named and args.robot not in named:
         raise StepcastError(
@@ -616,9 +617,9 @@ def _fit(args: argparse.Namespace) -> int:
 
 def _predict(args: argparse.Namespace) -> int:
     from stepcast.predict.model_file import load_model
-    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.robots import load_robot
 
-    gait = load_individual(args.robot).gait if args.robot else None
+    gait = load_robot(args.robot).gait if args.robot else None
     predictor = load_model(args.model, gait)
     p = predictor.footsteps(np.array([args.command]), np.array([args.leg]))[0]
     if getattr(predictor, "target", "paper") == "footprint":
@@ -780,8 +781,8 @@ ANIMATION_SUFFIXES = (".gif", ".mp4")
 
 
 def _render(args: argparse.Namespace) -> int:
-    from stepcast.robot.individuals import load_individual
     from stepcast.sim.render import render_picture, render_session
+    from stepcast.sim.robots import load_robot
     from stepcast.sim.session import read_metadata
 
     suffix = args.out.suffix.lower()
@@ -803,7 +804,7 @@ def _render(args: argparse.Namespace) -> int:
                 f"--out {str(args.out)!r}: a picture is PNG; name it *.png (or animate a session "
                 "with --session)"
             )
-        individual = load_individual(args.robot)
+        individual = load_robot(args.robot)
         _claim(args, "file")
         out = render_picture(
             individual, args.out, command=args.command, seconds=args.seconds or 3.0
@@ -823,7 +824,7 @@ def _odometry(args: argparse.Namespace) -> int:
     from stepcast.predict.odometry import HORIZONS, dead_reckon, drift
     from stepcast.predict.validation import usable_steps
     from stepcast.report.figures import plot_drift, save_figure
-    from stepcast.robot.individuals import load_individual
+    from stepcast.sim.robots import load_robot
     from stepcast.sim.session import read_metadata, session_steps
 
     predictor = load_model(args.model)
@@ -839,7 +840,7 @@ def _odometry(args: argparse.Namespace) -> int:
     elif suffix == ".c3d":
         if args.gait_log is None:
             raise StepcastError("a C3D file needs its robot's --gait-log for the commands")
-        gait = load_individual(args.robot).gait if args.robot else predictor.gait
+        gait = load_robot(args.robot).gait if args.robot else predictor.gait
         steps = recording_steps(
             source,
             args.groups,
@@ -849,7 +850,7 @@ def _odometry(args: argparse.Namespace) -> int:
             clock_offset=args.clock_offset,
         )
     elif suffix in (".parquet", ".csv"):
-        gait = load_individual(args.robot).gait if args.robot else predictor.gait
+        gait = load_robot(args.robot).gait if args.robot else predictor.gait
         steps = gait_log_steps(read_table(source, "gait log"), gait, str(source))
     else:
         raise StepcastError(

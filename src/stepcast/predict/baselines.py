@@ -15,7 +15,8 @@ from stepcast.predict.base import (
     unmirror,
 )
 from stepcast.predict.kinematic import KinematicPredictor
-from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 
 
 class ScaledCommandPredictor(StepTransformMixin):
@@ -57,7 +58,7 @@ class CommandedPredictor(ScaledCommandPredictor):
     name = "commanded"
     target = EITHER
 
-    def __init__(self, gait: GaitConfig, dims: RobotDimensions = NOMINAL) -> None:
+    def __init__(self, gait: GaitConfig, dims: BodyPlan = NOMINAL) -> None:
         kin = KinematicPredictor(gait, dims)
         unit = kin.predict(
             np.array([[0.0, 0, 0], [1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]), np.zeros(4)

@@ -16,8 +16,8 @@ from stepcast.predict.base import (
     mirror_command,
     unmirror,
 )
-from stepcast.robot.dimensions import NOMINAL, RobotDimensions
-from stepcast.robot.kinematics import feet_forward_kinematics
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan, feet_forward_kinematics
 from stepcast.robot.markers import foot_centroid_offset
 
 
@@ -31,7 +31,7 @@ class KinematicPredictor(StepTransformMixin):
     name = "kinematic"
     target = EITHER  # the design's footstep: what the gait commands
 
-    def __init__(self, gait: GaitConfig, dims: RobotDimensions = NOMINAL) -> None:
+    def __init__(self, gait: GaitConfig, dims: BodyPlan = NOMINAL) -> None:
         self.gait = gait
         self.dims = dims
         self._offsets = np.stack(
@@ -43,7 +43,9 @@ class KinematicPredictor(StepTransformMixin):
         leg = leg_indices(leg).reshape(-1)
         m = mirror_command(g, leg)
         poses = exchange_leg_poses(m, np.full(len(g), LEFT), self.gait)
-        p_sole, R_sole = feet_forward_kinematics(leg_to_joints(poses), self.dims)
+        p_sole, R_sole = feet_forward_kinematics(
+            leg_to_joints(poses, self.gait.thigh_shank_ratio), self.dims
+        )
         level = rot_y(self.gait.trunk_lean)  # trunk frame -> level frame with the trunk's heading
         points = p_sole + np.einsum("nkij,kj->nki", R_sole, self._offsets)
         points = np.einsum("ij,nkj->nki", level, points)

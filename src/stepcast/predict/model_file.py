@@ -13,7 +13,8 @@ from stepcast.gait.control import GaitConfig
 from stepcast.predict.base import ANGLE_NAMES, AXES, AXIS_ANGLE
 from stepcast.predict.linear import LearnedPredictor, LinearFootstepModel
 from stepcast.predict.models import MODELS, TARGETS, TermPredictor
-from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import body_plan_from_dict
 
 MODEL_FORMAT = "stepcast-footstep-model/1"  # the paper's lines on the paper's target
 #: Any model of ``models.MODELS`` for either target: named terms per axis.
@@ -176,11 +177,7 @@ def _validate_term_model(doc: dict, path: Path) -> TermPredictor:
     gait = _configured_gait(doc, name)
     try:
         dims = doc["configuration"].get("dimensions")
-        dimensions = (
-            RobotDimensions(**{k: tuple(v) if isinstance(v, list) else v for k, v in dims.items()})
-            if isinstance(dims, dict)
-            else NOMINAL
-        )
+        dimensions = body_plan_from_dict(dims) if isinstance(dims, dict) else NOMINAL
     except (TypeError, StepcastError) as exc:
         raise ModelFileError(f"{name}: configuration.dimensions: {exc}") from None
     predictor = TermPredictor(doc["model"], doc["target"], gait, dimensions)

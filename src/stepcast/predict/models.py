@@ -40,7 +40,8 @@ from stepcast.predict.base import (
     unmirror,
 )
 from stepcast.predict.kinematic import KinematicPredictor
-from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 from stepcast.step_transform import step_transform
 
 TARGETS = (PAPER, FOOTPRINT)
@@ -127,9 +128,7 @@ def target_values(steps: pd.DataFrame, target: str) -> NDArray[np.float64]:
 class TermPredictor:
     """A model of ``MODELS`` for one target, fitted by least squares (one regression per axis)."""
 
-    def __init__(
-        self, model: str, target: str, gait: GaitConfig, dims: RobotDimensions = NOMINAL
-    ) -> None:
+    def __init__(self, model: str, target: str, gait: GaitConfig, dims: BodyPlan = NOMINAL) -> None:
         if model not in MODELS:
             raise FitError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
         if target not in TARGETS:

@@ -15,7 +15,8 @@ from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
 from stepcast.pool import pool_map, worker_pool
 from stepcast.predict.base import Predictor
-from stepcast.robot.individuals import Individual, load_individual
+from stepcast.robot.individuals import Individual
+from stepcast.sim.robots import load_robot
 from stepcast.sim.walker import Walker
 
 METHODS = ("planner, learned model", "planner, kinematic model", "naive controller")
@@ -83,7 +84,7 @@ def evaluate_planning(
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
         config: the planners' settings (``PlannerConfig()`` when None); the naive controller has
             none.
-        individuals: per robot, the individual that walks (``load_individual`` of the name when
+        individuals: per robot, the individual that walks (``load_robot`` of the name when
             None): a gait with feedback walks with it.
         methods: which of ``METHODS`` to walk.
         command_limit: the planners' largest |g|_1 (``footstep_model.limit_for`` each robot's
@@ -116,7 +117,7 @@ def planning_jobs(
     jobs = []
     _shared.clear()
     for robot, preds in predictors.items():
-        individual = (individuals or {}).get(robot) or load_individual(robot)
+        individual = (individuals or {}).get(robot) or load_robot(robot)
         _shared[robot] = Walker(individual)  # each walk clones it, with its own noise
         for method, predictor in zip(
             METHODS, (preds["learned"], preds["kinematic"], None), strict=True

@@ -29,7 +29,8 @@ from stepcast.atomic import write_json, write_table
 from stepcast.errors import InvalidConfigError, OutputError, StepcastError, UnknownRobotError
 from stepcast.predict.models import MODELS, TARGETS, target_values
 from stepcast.predict.validation import step_arrays, usable_steps
-from stepcast.robot.individuals import BUILT_IN, Imperfections, Individual, load_individual
+from stepcast.robot.individuals import BUILT_IN, Imperfections, Individual
+from stepcast.sim.robots import load_robot
 
 STUDY_FORMAT = "stepcast-population/1"
 STUDY = "study.json"
@@ -84,7 +85,7 @@ def base_robot(spec: str) -> Individual:
         UnknownRobotError: anything else, with what is valid.
     """
     if spec in BUILT_IN or spec.endswith(".toml"):
-        return load_individual(spec)
+        return load_robot(spec)
     raise UnknownRobotError(
         f"unknown base robot {spec!r}; valid: {', '.join(BUILT_IN)} (the project's KidSize "
         "design) or a robot .toml file"
@@ -93,7 +94,7 @@ def base_robot(spec: str) -> Individual:
 
 def population_individual(spec: str, base: str) -> Individual:
     """Individual ``random:N`` of the base design: its imperfections are ``random:N``'s draw."""
-    drawn = load_individual(spec)
+    drawn = load_robot(spec)
     design = base_robot(base)
     name = spec if base in BUILT_IN else f"{design.name}/{spec}"
     return dataclasses.replace(drawn, name=name, dimensions=design.dimensions, gait=design.gait)

@@ -93,6 +93,10 @@ class RobotDimensions:
         """Hip point to sole with straight legs [m]."""
         return self.thigh_length + self.shank_length + self.ankle_height
 
+    def sole_offset(self, leg: int) -> tuple[float, float, float]:
+        """The sole centre in the foot body's frame (the ankle point's) [m]; the same for both legs."""
+        return (self.foot_forward, 0.0, -self.ankle_height)
+
     @property
     def total_mass(self) -> float:
         legs = (

@@ -19,6 +19,9 @@ import numpy as np
 from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError
 from stepcast.gait.control import GaitConfig
 from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.kinematics import body_plan_from_dict
+from stepcast.robot.leg_map import MjcfSource
+from stepcast.robot.skeleton import Skeleton
 
 N_JOINTS = 12  # both legs, cpg.LEGS order, leg_interface.JOINT_NAMES order within a leg
 
@@ -131,31 +134,36 @@ class Individual:
     """One physical robot: a name, its true dimensions, its imperfections and its gait config."""
 
     name: str
-    dimensions: RobotDimensions = NOMINAL  # the CAD model; the true robot adds imperfections
+    #: the CAD model (an imported robot's skeleton); the true robot adds imperfections
+    dimensions: RobotDimensions | Skeleton = NOMINAL
     imperfections: Imperfections = field(default_factory=Imperfections)
     gait: GaitConfig = field(default_factory=GaitConfig)
+    #: an imported robot's MJCF model (``stepcast.sim.imported``); None for stepcast's own
+    source: MjcfSource | None = None
 
     def to_dict(self) -> dict[str, object]:
         """Plain data (JSON-ready); ``from_dict`` reads it back."""
-        return {
+        data: dict[str, object] = {
             "name": self.name,
             "dimensions": self.dimensions.to_dict(),
             "imperfections": self.imperfections.to_dict(),
             "gait": self.gait.to_dict(),
         }
+        if self.source is not None:
+            data["source"] = self.source.to_dict()
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> Individual:
         """The individual that ``to_dict`` wrote (a session's metadata holds one)."""
         try:
-            dimensions = {
-                k: tuple(v) if isinstance(v, list) else v for k, v in data["dimensions"].items()
-            }
+            source = data.get("source")
             return cls(
                 name=str(data["name"]),
-                dimensions=RobotDimensions(**dimensions),
+                dimensions=body_plan_from_dict(data["dimensions"]),
                 imperfections=Imperfections(**data["imperfections"]),
                 gait=GaitConfig.from_dict(data["gait"]),
+                source=None if source is None else MjcfSource.from_dict(source),
             )
         except (KeyError, TypeError, AttributeError) as exc:
             raise InvalidConfigError(

@@ -7,6 +7,7 @@ from numpy.typing import NDArray
 
 from stepcast.gait.cpg import LEGS
 from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.skeleton import Skeleton
 
 #: Marker groups: label prefix and marker positions in the named body's frame [m]. Each group is
 #: rigid, non-collinear and asymmetric, so that its orientation is observable from its markers.
@@ -32,6 +33,10 @@ MARKER_GROUPS: dict[str, tuple[str, str, tuple[tuple[float, float, float], ...]]
 }
 
 
+#: The foot groups, in ``cpg.LEGS`` order.
+FOOT_GROUPS = tuple(f"{leg}_foot" for leg in LEGS)
+
+
 def marker_labels() -> list[str]:
     """All marker labels in a fixed order: HEAD1-4, HIP1-3, LFOOT1-3, RFOOT1-3."""
     return [
@@ -41,8 +46,26 @@ def marker_labels() -> list[str]:
     ]
 
 
-def foot_centroid_offset(leg: int, dims: RobotDimensions = NOMINAL) -> NDArray[np.float64]:
+def marker_positions(group: str, dims: RobotDimensions | Skeleton = NOMINAL) -> NDArray[np.float64]:
+    """Positions (n, 3) [m] of a group's markers in its body's frame.
+
+    On an imported robot (a ``Skeleton``) the feet's markers sit where they sit on stepcast's
+    robots relative to the sole centre, and the head's relative to the head's centre.
+    """
+    positions = np.asarray(MARKER_GROUPS[group][2], dtype=np.float64)
+    if not isinstance(dims, Skeleton):
+        return positions
+    if group in FOOT_GROUPS:
+        leg = FOOT_GROUPS.index(group)
+        return positions + dims.sole_offset(leg) - np.asarray(NOMINAL.sole_offset(leg))
+    if group == "head":
+        return positions + np.asarray(dims.head_center)
+    return positions
+
+
+def foot_centroid_offset(
+    leg: int, dims: RobotDimensions | Skeleton = NOMINAL
+) -> NDArray[np.float64]:
     """Foot marker group's centroid relative to the sole centre, in the foot's frame [m]."""
-    group = "left_foot" if LEGS[leg] == "left" else "right_foot"
-    markers = np.asarray(MARKER_GROUPS[group][2]).mean(axis=0)
-    return markers - np.array([dims.foot_forward, 0.0, -dims.ankle_height])
+    markers = marker_positions(FOOT_GROUPS[leg], dims).mean(axis=0)
+    return markers - np.asarray(dims.sole_offset(leg))

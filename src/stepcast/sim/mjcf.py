@@ -338,5 +338,9 @@ def matrix_quaternions(matrices: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def load_model(individual: Individual, timestep: float = 0.002) -> mujoco.MjModel:
-    """Compile the MuJoCo model of ``individual``."""
+    """Compile the MuJoCo model of ``individual`` (an imported robot's from its own MJCF file)."""
+    if individual.source is not None:
+        from stepcast.sim.imported import imported_model
+
+        return imported_model(individual, timestep)
     return mujoco.MjModel.from_xml_string(build_mjcf(individual, timestep))

@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from stepcast.gait.cpg import LEGS
 from stepcast.geometry import quat_rotate, quat_yaw, relative_pose, rotate, wrap_angle
-from stepcast.robot.dimensions import NOMINAL, RobotDimensions
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 from stepcast.robot.markers import foot_centroid_offset
 from stepcast.sim.mjcf import matrix_quaternions
 
@@ -144,7 +145,7 @@ def touchdowns(
     return table.sort_values(["tick", "leg"], kind="stable").reset_index(drop=True)
 
 
-def true_footsteps(truth: pd.DataFrame, dims: RobotDimensions = NOMINAL) -> pd.DataFrame:
+def true_footsteps(truth: pd.DataFrame, dims: BodyPlan = NOMINAL) -> pd.DataFrame:
     """The true footstep of every touch-down, measured like ``steps.footsteps`` measures it.
 
     The reference point of each foot is its marker group's centroid, placed from the simulator's

@@ -1,0 +1,174 @@
+"""Which joints of a robot's MJCF model are its legs: the leg map of an imported robot.
+
+A leg map names, per leg (``cpg.LEGS`` order), the six joints in ``leg_interface.JOINT_NAMES``
+order (hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll), each joint's axis sign (+1
+where a positive angle of the model's joint is a positive angle of ``leg_interface``, -1 where its
+axis points the other way), the trunk body, the head body (for the head's markers) and the sole
+geoms. Signs, trunk, head and soles may be left out: ``stepcast.sim.imported`` then finds them
+from the model (axes, tree, the foot's collision boxes). ``guess_leg_joints`` finds the joints of
+common naming schemes (the ROBOTIS OP3's ``l_hip_yaw`` ... ``r_ank_roll``, ``left_knee``...).
+
+In a robot TOML file (``docs/robot-file.md``)::
+
+    [mjcf]
+    file = "op3.xml"
+    [mjcf.legs.left]
+    joints = ["l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee", "l_ank_pitch", "l_ank_roll"]
+    signs = [-1, -1, 1, 1, -1, 1]
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from stepcast.errors import InvalidConfigError
+from stepcast.gait.cpg import LEGS
+from stepcast.gait.leg_interface import JOINT_NAMES
+
+#: How each joint is spelt in the naming schemes ``guess_leg_joints`` knows (lower case).
+_JOINT_PATTERNS = {
+    "hip_yaw": r"hip_?(yaw|z)(?![a-z])",
+    "hip_roll": r"hip_?(roll|x)(?![a-z])",
+    "hip_pitch": r"hip_?(pitch|y)(?![a-z])",
+    "knee": r"knee",
+    "ankle_pitch": r"an(kle|k)_?(pitch|y)(?![a-z])",
+    "ankle_roll": r"an(kle|k)_?(roll|x)(?![a-z])",
+}
+_SIDES = {"left": ("l", "left"), "right": ("r", "right")}
+
+
+@dataclass(frozen=True)
+class LegMap:
+    """The legs of an MJCF robot; names are the model's own."""
+
+    joints: tuple[tuple[str, ...], tuple[str, ...]]  # per leg, JOINT_NAMES order
+    signs: tuple[tuple[int, ...], tuple[int, ...]] | None = None  # None: from the model's axes
+    trunk: str | None = None  # None: the body the two legs hang from
+    head: str | None = None  # None: the deepest body whose name has "head"; else the trunk
+    sole_geoms: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())  # (): the foot's boxes
+
+    def __post_init__(self) -> None:
+        for leg, names in zip(LEGS, self.joints, strict=True):
+            if len(names) != 6 or not all(isinstance(n, str) and n for n in names):
+                raise InvalidConfigError(
+                    f"leg map: the {leg} leg needs 6 joint names ({', '.join(JOINT_NAMES)}); "
+                    f"got {list(names)}"
+                )
+        if self.signs is not None:
+            for leg, signs in zip(LEGS, self.signs, strict=True):
+                if len(signs) != 6 or any(s not in (1, -1) for s in signs):
+                    raise InvalidConfigError(
+                        f"leg map: the {leg} leg needs 6 axis signs, each 1 or -1; got {list(signs)}"
+                    )
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "joints": [list(j) for j in self.joints],
+            "signs": None if self.signs is None else [list(s) for s in self.signs],
+            "trunk": self.trunk,
+            "head": self.head,
+            "sole_geoms": [list(g) for g in self.sole_geoms],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> LegMap:
+        signs = data.get("signs")
+        return cls(
+            joints=tuple(tuple(j) for j in data["joints"]),  # type: ignore[arg-type]
+            signs=None if signs is None else tuple(tuple(int(v) for v in s) for s in signs),  # type: ignore[arg-type]
+            trunk=data.get("trunk"),
+            head=data.get("head"),
+            sole_geoms=tuple(tuple(g) for g in data.get("sole_geoms", ((), ()))),  # type: ignore[arg-type]
+        )
+
+
+def guess_leg_joints(joint_names: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """The two legs' joints among ``joint_names`` by common naming schemes, or None."""
+    legs = []
+    for leg in LEGS:
+        found = []
+        for joint in JOINT_NAMES:
+            pattern = re.compile(_JOINT_PATTERNS[joint])
+            hits = [
+                n
+                for n in joint_names
+                if pattern.search(n.lower())
+                and any(t in _SIDES[leg] for t in re.split(r"[_\W]+", n.lower()))
+            ]
+            if len(hits) != 1:
+                return None
+            found.append(hits[0])
+        legs.append(tuple(found))
+    return legs[0], legs[1]
+
+
+def read_leg_map(table: object, where: str) -> LegMap | None:
+    """The ``[mjcf.legs]`` table of a robot file (None where it has none)."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise InvalidConfigError(f"{where}: [mjcf.legs] must be a table")
+    allowed = {"left", "right", "trunk", "head"}
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise InvalidConfigError(
+            f"{where}: [mjcf.legs] unknown key(s) {', '.join(unknown)}; valid: "
+            f"{', '.join(sorted(allowed))}"
+        )
+    joints, signs, soles = [], [], []
+    for leg in LEGS:
+        entry = table.get(leg)
+        if not isinstance(entry, dict) or "joints" not in entry:
+            raise InvalidConfigError(
+                f"{where}: [mjcf.legs.{leg}] needs joints = [6 names: {', '.join(JOINT_NAMES)}]"
+            )
+        joints.append(tuple(entry["joints"]))
+        signs.append(tuple(entry["signs"]) if "signs" in entry else None)
+        soles.append(tuple(entry.get("sole_geoms", ())))
+    return LegMap(
+        joints=(joints[0], joints[1]),
+        signs=None if None in signs else (signs[0], signs[1]),  # type: ignore[arg-type]
+        trunk=table.get("trunk"),
+        head=table.get("head"),
+        sole_geoms=(soles[0], soles[1]),
+    )
+
+
+@dataclass(frozen=True)
+class MjcfSource:
+    """Where an imported robot's model comes from, and what stepcast adds to it."""
+
+    path: str  # the MJCF file, absolute
+    sha256: str  # of the file's bytes, so that a session names the model it walked
+    legs: LegMap | None = None  # None: guessed from the joint names
+    servo_speed: float = 4.8  # servo no-load speed [rad/s] (the XM430-W350's 46 rpm)
+    servo_gain: float = 21.1  # kp of a position servo stepcast adds where a joint has none
+    servo_torque: float = 5.0  # its torque limit [N m]
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "path": self.path,
+            "sha256": self.sha256,
+            "legs": None if self.legs is None else self.legs.to_dict(),
+            "servo_speed": self.servo_speed,
+            "servo_gain": self.servo_gain,
+            "servo_torque": self.servo_torque,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> MjcfSource:
+        legs = data.get("legs")
+        return cls(
+            path=str(data["path"]),
+            sha256=str(data["sha256"]),
+            legs=None if legs is None else LegMap.from_dict(legs),
+            servo_speed=float(data.get("servo_speed", 4.8)),
+            servo_gain=float(data.get("servo_gain", 21.1)),
+            servo_torque=float(data.get("servo_torque", 5.0)),
+        )
+
+    @property
+    def name(self) -> str:
+        return Path(self.path).stem

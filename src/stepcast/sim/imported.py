@@ -1,0 +1,642 @@
+"""A robot from its own MJCF file (the ROBOTIS OP3's, or any humanoid with two 6-joint legs).
+
+The model is edited with ``mujoco.MjSpec`` into the shape stepcast's simulator knows (``mjcf``'s
+names), so the session, the walker, the capture and the renderer run it unchanged:
+
+- its leg joints are renamed ``{leg}_{joint}`` and their axes turned so that a positive angle is
+  ``leg_interface``'s positive angle (the leg map's signs); their servos become ``{leg}_{joint}``;
+- the trunk, the head and the two feet (the ankle roll links) are renamed ``trunk``, ``head``,
+  ``{leg}_foot``; the sole gets a site and a touch zone, the links the capture's marker sites;
+- a floor, a light and the tracking camera are added;
+- mesh geoms whose files are missing are dropped (with one notice) and primitive visuals put in
+  their place; only the feet collide then, which is all a walk needs;
+- an individual's imperfections are applied to the model's own bodies and joints, as ``mjcf``
+  applies them to stepcast's robots: joint zero offsets (``ref``), gear hinges with backlash and
+  elasticity, servo gains, link lengths, hip spacing, masses, the trunk's centre of mass.
+
+``skeleton_of`` reads the nominal model's kinematic tree (``robot.skeleton``) for the predictors.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import logging
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from stepcast.errors import ModelNameError, RobotFileError
+from stepcast.gait.cpg import LEGS, OUTWARD_SIGN
+from stepcast.gait.leg_interface import JOINT_NAMES
+from stepcast.robot.individuals import Individual
+from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
+from stepcast.robot.markers import MARKER_GROUPS, marker_positions
+from stepcast.robot.skeleton import LegChain, Skeleton
+from stepcast.sim.mjcf import GEAR_ARMATURE, GEAR_DAMPING, joint_name
+
+log = logging.getLogger("stepcast")
+
+#: Each leg joint's axis in the trunk frame for a positive ``leg_interface`` angle (REP-103).
+REP_AXES = {
+    "hip_yaw": (0.0, 0.0, 1.0),
+    "hip_roll": (1.0, 0.0, 0.0),
+    "hip_pitch": (0.0, 1.0, 0.0),
+    "knee": (0.0, 1.0, 0.0),
+    "ankle_pitch": (0.0, 1.0, 0.0),
+    "ankle_roll": (1.0, 0.0, 0.0),
+}
+_HINGE = mujoco.mjtJoint.mjJNT_HINGE
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def read_spec(path: Path) -> tuple[mujoco.MjSpec, bool]:
+    """The model file's spec, and whether its mesh geoms were dropped because their files are
+    missing (with one notice)."""
+    path = Path(path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # MuJoCo raises ValueError with its parser's message
+        raise RobotFileError(f"MJCF file {str(path)!r} does not parse: {_one_line(exc)}") from None
+    meshdir = path.parent / (spec.meshdir or "")
+    missing = [m for m in spec.meshes if m.file and not (meshdir / m.file).is_file()]
+    if missing:
+        _notice_dropped(path, len(missing), meshdir)
+        geoms = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]
+        for g in geoms:
+            spec.delete(g)
+        for m in list(spec.meshes):
+            spec.delete(m)
+    return spec, bool(missing)
+
+
+_NOTICED: set[Path] = set()
+
+
+def _notice_dropped(path: Path, missing: int, meshdir: Path) -> None:
+    """One notice per model file and process."""
+    if path.resolve() in _NOTICED:
+        return
+    _NOTICED.add(path.resolve())
+    log.warning(
+        "%s: %d mesh file(s) missing under %s; its mesh geoms are dropped and primitive visuals "
+        "stand in for them (the physics needs none: the feet are boxes)",
+        path.name,
+        missing,
+        meshdir,
+    )
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+def compile_spec(spec: mujoco.MjSpec, path: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise RobotFileError(f"MJCF model {path!r} does not compile: {_one_line(exc)}") from None
+
+
+@dataclass(frozen=True)
+class _Legs:
+    """The leg map resolved against one model: names, signs, trunk, head, sole boxes."""
+
+    joints: tuple[tuple[str, ...], tuple[str, ...]]
+    signs: tuple[tuple[int, ...], tuple[int, ...]]
+    trunk: str
+    head: str | None
+
+
+def _joint_names(model: mujoco.MjModel) -> list[str]:
+    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) or "" for i in range(model.njnt)]
+
+
+def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs:
+    """Check the leg map against the compiled model; fill in what it leaves out."""
+    names = _joint_names(model)
+    if legs is None:
+        guessed = guess_leg_joints([n for n in names if n])
+        if guessed is None:
+            raise RobotFileError(
+                f"MJCF model {path!r} has no two 6-joint legs that stepcast recognises by name "
+                f"(hip yaw/roll/pitch, knee, ankle pitch/roll per side); its joints are: "
+                f"{', '.join(n for n in names if n) or 'none'}; name them in a leg map "
+                "(docs/robot-file.md)"
+            )
+        legs = LegMap(joints=guessed)
+    ids = []
+    for leg, joints in zip(LEGS, legs.joints, strict=True):
+        row = []
+        for joint in joints:
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+            if j < 0:
+                raise ModelNameError(
+                    f"the leg map's {leg} leg names joint {joint!r}, which MJCF model {path!r} "
+                    f"lacks; its joints are: {', '.join(n for n in names if n)}"
+                )
+            if model.jnt_type[j] != _HINGE:
+                raise RobotFileError(f"MJCF model {path!r}: leg joint {joint!r} is not a hinge")
+            row.append(j)
+        ids.append(row)
+    bodies = [[int(model.jnt_bodyid[j]) for j in row] for row in ids]
+    for leg, row in zip(LEGS, bodies, strict=True):
+        for a, b in itertools.pairwise(row):
+            if not _is_ancestor(model, a, b):
+                raise RobotFileError(
+                    f"MJCF model {path!r}: the {leg} leg's joints are not one chain from hip to "
+                    "ankle in the leg map's order (hip yaw, hip roll, hip pitch, knee, ankle "
+                    "pitch, ankle roll)"
+                )
+    hips = [int(model.body_parentid[row[0]]) for row in bodies]
+    trunk = legs.trunk or mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, hips[0])
+    trunk_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, trunk or "")
+    if trunk_id < 0 or not all(_is_ancestor(model, trunk_id, h) for h in hips):
+        raise RobotFileError(f"MJCF model {path!r}: no trunk body that both legs hang from")
+    if model.body_parentid[trunk_id] != 0:
+        raise RobotFileError(
+            f"MJCF model {path!r}: the trunk {trunk!r} must be a child of the world (it carries "
+            "the free joint)"
+        )
+    head = legs.head
+    if head is None:
+        heads = [
+            b
+            for b in range(1, model.nbody)
+            if "head" in (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").lower()
+        ]
+        if heads:
+            head = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, heads[-1])
+    elif mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, head) < 0:
+        raise ModelNameError(f"the leg map names head body {head!r}, which {path!r} lacks")
+    signs = legs.signs or _axis_signs(model, ids, trunk_id)
+    return _Legs(joints=legs.joints, signs=signs, trunk=str(trunk), head=head)
+
+
+def _is_ancestor(model: mujoco.MjModel, a: int, b: int) -> bool:
+    """Whether body ``a`` is body ``b`` or above it."""
+    while b > 0:
+        if b == a:
+            return True
+        b = int(model.body_parentid[b])
+    return a == b
+
+
+def _axis_signs(
+    model: mujoco.MjModel, ids: list[list[int]], trunk: int
+) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """+1 where a joint's axis, in the trunk frame at the model's zero pose, points like
+    ``REP_AXES``; -1 where it points the other way."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    R_world_trunk = data.xmat[trunk].reshape(3, 3)
+    signs = []
+    for leg, row in zip(LEGS, ids, strict=True):
+        leg_signs = []
+        for joint, j in zip(JOINT_NAMES, row, strict=True):
+            axis_trunk = R_world_trunk.T @ data.xaxis[j]
+            dot = float(axis_trunk @ np.asarray(REP_AXES[joint]))
+            if abs(dot) < 0.9:
+                raise RobotFileError(
+                    f"the {leg} leg's {joint} axis points along {np.round(axis_trunk, 3).tolist()} "
+                    f"in the trunk frame; stepcast's leg interface needs it along "
+                    f"{list(REP_AXES[joint])} (either way)"
+                )
+            leg_signs.append(1 if dot > 0 else -1)
+        signs.append(tuple(leg_signs))
+    return signs[0], signs[1]
+
+
+def _sole_box(spec: mujoco.MjSpec, body: mujoco.MjsBody, names: tuple[str, ...], path: str):
+    """Sole centre (3,) in the foot body's frame, and the sole's length and width [m], from
+    the foot's collision boxes (or the named geoms)."""
+    if names:
+        geoms = []
+        for n in names:
+            g = spec.geom(n)
+            if g is None:
+                raise ModelNameError(f"the leg map names sole geom {n!r}, which {path!r} lacks")
+            geoms.append(g)
+    else:
+        geoms = [
+            g
+            for g in body.geoms
+            if g.type == mujoco.mjtGeom.mjGEOM_BOX and (g.contype or g.conaffinity)
+        ]
+    if not geoms:
+        raise RobotFileError(
+            f"MJCF model {path!r}: foot body {body.name!r} has no collision box for a sole; name "
+            "its sole geoms in the leg map"
+        )
+    corners = []
+    for g in geoms:
+        if g.type != mujoco.mjtGeom.mjGEOM_BOX:
+            raise RobotFileError(f"MJCF model {path!r}: sole geom {g.name!r} is not a box")
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, np.asarray(g.quat, dtype=np.float64))
+        half = np.asarray(g.size[:3])
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        corners.append(np.asarray(g.pos) + (signs * half) @ R.reshape(3, 3).T)
+    c = np.concatenate(corners)
+    low, high = c.min(axis=0), c.max(axis=0)
+    centre = np.array([(low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2]])
+    return centre, float(high[0] - low[0]), float(high[1] - low[1]), geoms
+
+
+def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
+    """The model of ``source`` in stepcast's names and axis signs, with the floor, the sole
+    sites and touch sensors, the marker sites and the camera; no imperfections yet."""
+    path = source.path
+    spec, dropped = read_spec(Path(path))
+    model = compile_spec(spec, path)
+    legs = resolve_legs(model, source.legs, path)
+    trunk = spec.body(legs.trunk)
+    if not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in trunk.joints):
+        trunk.add_freejoint()
+    # servos: the model's own position actuator of each leg joint, else a new one
+    actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    feet = []
+    for leg_index, leg in enumerate(LEGS):
+        for joint, original, sign in zip(
+            JOINT_NAMES, legs.joints[leg_index], legs.signs[leg_index], strict=True
+        ):
+            name = joint_name(leg, joint)
+            j = spec.joint(original)
+            j.name = name
+            if sign < 0:
+                j.axis = -np.asarray(j.axis)
+                j.ref = -j.ref
+                j.range = [-j.range[1], -j.range[0]]
+            act = actuators.get(original)
+            if act is not None and _is_position_servo(act):
+                act.name = name
+                act.target = name
+                act.ctrlrange = (
+                    [-act.ctrlrange[1], -act.ctrlrange[0]] if sign < 0 else act.ctrlrange
+                )
+            else:
+                if act is not None:
+                    spec.delete(act)
+                spec.add_actuator(
+                    name=name,
+                    target=name,
+                    trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                    gainprm=[source.servo_gain] + [0.0] * 9,
+                    biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                    biasprm=[0.0, -source.servo_gain, 0.0] + [0.0] * 7,
+                    forcerange=[-source.servo_torque, source.servo_torque],
+                    forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                )
+        feet.append(spec.joint(joint_name(leg, "ankle_roll")).parent)
+    soles = [
+        _sole_box(spec, foot, (source.legs or LegMap(joints=legs.joints)).sole_geoms[i], path)
+        for i, foot in enumerate(feet)
+    ]
+    head = spec.body(legs.head) if legs.head else None
+    renamed = {trunk.name: "trunk"}
+    if head is not None and head is not trunk:
+        renamed[head.name] = "head"
+    for leg, foot in zip(LEGS, feet, strict=True):
+        renamed[foot.name] = f"{leg}_foot"
+    _rename_bodies(spec, renamed, path)
+    _add_world(spec)
+    cam = trunk.add_camera(
+        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.85, -0.7, 0.2]
+    )
+    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    cam.alt.xyaxes = [0.6357, 0.7719, 0, -0.1396, 0.1150, 0.9835]
+    trunk.add_site(name="imu", group=3)
+    skeleton = _provisional_skeleton(soles, head, source)
+    for leg_index, (leg, foot) in enumerate(zip(LEGS, feet, strict=True)):
+        centre, length, width, geoms = soles[leg_index]
+        for g in geoms:
+            g.group = 0
+            g.rgba = [0.15, 0.15, 0.15, 1.0]
+        foot.add_site(name=f"{leg}_sole", pos=centre, size=[0.005, 0.005, 0.005], group=3)
+        foot.add_site(
+            name=f"{leg}_sole_zone",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=centre,
+            size=[length / 2 + 0.01, width / 2 + 0.01, 0.012],
+            group=3,
+        )
+        spec.add_sensor(
+            name=f"{leg}_touch",
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{leg}_sole_zone",
+        )
+    for group, (prefix, body_name, _) in MARKER_GROUPS.items():
+        body = spec.body(body_name) if body_name != "head" or head is not None else trunk
+        positions = marker_positions(group, skeleton)
+        for i, p in enumerate(positions):
+            body.add_site(
+                name=f"{prefix}{i + 1}",
+                pos=p,
+                size=[0.006, 0.006, 0.006],
+                rgba=[0.95, 0.95, 0.95, 1.0],
+                group=1,
+            )
+    if dropped:
+        _add_visuals(spec, trunk, head)
+    return spec, legs
+
+
+def _rename_bodies(spec: mujoco.MjSpec, renamed: dict[str, str], path: str) -> None:
+    """Give bodies stepcast's names, and every reference to them (lights, cameras, contact
+    exclusions, sensors, equalities) the new names."""
+    taken = {b.name for b in spec.bodies} - set(renamed)
+    clash = sorted(taken & set(renamed.values()))
+    if clash:
+        raise RobotFileError(
+            f"MJCF model {path!r} has a body named {clash[0]!r} that is not the one stepcast "
+            "gives that name; rename it"
+        )
+    for old, new in renamed.items():
+        spec.body(old).name = new
+    for item in [*spec.lights, *spec.cameras]:
+        item.targetbody = renamed.get(item.targetbody, item.targetbody)
+    for ex in spec.excludes:
+        ex.bodyname1 = renamed.get(ex.bodyname1, ex.bodyname1)
+        ex.bodyname2 = renamed.get(ex.bodyname2, ex.bodyname2)
+    for sensor in spec.sensors:
+        sensor.objname = renamed.get(sensor.objname, sensor.objname)
+        sensor.refname = renamed.get(sensor.refname, sensor.refname)
+    for eq in spec.equalities:
+        eq.name1 = renamed.get(eq.name1, eq.name1)
+        eq.name2 = renamed.get(eq.name2, eq.name2)
+
+
+def _provisional_skeleton(soles, head, source: MjcfSource) -> Skeleton:
+    """A skeleton with the soles and the head's centre (the marker layout needs no more)."""
+    chain = {
+        "body_pos": [[0.0, 0.0, 0.0]] * 6,
+        "body_quat": [[1.0, 0.0, 0.0, 0.0]] * 6,
+        "joint_pos": [[0.0, 0.0, 0.0]] * 6,
+        "joint_axis": [[0.0, 0.0, 1.0]] * 6,
+    }
+    centre = np.asarray(head.ipos) if head is not None else np.array([0.0, 0.0, 0.15])
+    return Skeleton(
+        legs=tuple(LegChain(sole_pos=tuple(s[0]), **chain) for s in soles),  # type: ignore[arg-type]
+        thigh_length=1.0,
+        shank_length=1.0,
+        leg_length=1.0,
+        foot_length=soles[0][1],
+        foot_width=soles[0][2],
+        servo_speed=source.servo_speed,
+        head_center=tuple(centre),
+    )
+
+
+def _is_position_servo(act: mujoco.MjsActuator) -> bool:
+    return (
+        act.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+        and act.gainprm[0] > 0
+        and math.isclose(act.biasprm[1], -act.gainprm[0])
+    )
+
+
+def _add_world(spec: mujoco.MjSpec) -> None:
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.95, 0.97, 1.0],
+        width=256,
+        height=256,
+    )
+    spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.82, 0.84, 0.86],
+        rgb2=[0.72, 0.74, 0.77],
+        width=256,
+        height=256,
+    )
+    grid = spec.add_material(name="grid", texrepeat=[8, 8], reflectance=0.05)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[0, 0, 3],
+        dir=[0, 0, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.8, 0.8, 0.8],
+    )
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        material="grid",
+    )
+
+
+def _add_visuals(spec: mujoco.MjSpec, trunk: mujoco.MjsBody, head: mujoco.MjsBody | None) -> None:
+    """Capsules from each body to its children, a box for the trunk, a sphere for the head:
+    massless and collision-free, for the renderer only."""
+
+    def visual(body: mujoco.MjsBody, **kw: object) -> None:
+        body.add_geom(contype=0, conaffinity=0, mass=0, group=1, **kw)
+
+    def walk(body: mujoco.MjsBody) -> None:
+        for child in body.bodies:
+            if body is not trunk and np.linalg.norm(child.pos) > 1e-4:
+                visual(
+                    body,
+                    type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                    fromto=[0, 0, 0, *np.asarray(child.pos)],
+                    size=[0.012, 0, 0],
+                    rgba=[0.75, 0.75, 0.78, 1],
+                )
+            walk(child)
+
+    walk(trunk)
+    points = np.array([np.asarray(c.pos) for c in trunk.bodies if c is not head] or [[0, 0, 0]])
+    low, high = points.min(axis=0) - 0.02, points.max(axis=0) + 0.02
+    visual(
+        trunk,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=(low + high) / 2,
+        size=(high - low) / 2,
+        rgba=[0.2, 0.3, 0.5, 1],
+    )
+    if head is not None:
+        visual(
+            head,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            pos=np.asarray(head.ipos),
+            size=[0.04, 0, 0],
+            rgba=[0.2, 0.3, 0.5, 1],
+        )
+
+
+def apply_imperfections(spec: mujoco.MjSpec, individual: Individual) -> None:
+    """The individual's imperfections on the normalized model (as ``mjcf`` builds them)."""
+    imp = individual.imperfections
+    friction = imp.foot_friction if imp.foot_friction is not None else 1.0
+    floor = spec.geom("floor")
+    floor.friction = [friction, 0.005, 0.0001]
+    for body in spec.bodies:
+        if body.name == "world":
+            continue
+        body.mass *= imp.mass_scale
+        body.inertia = np.asarray(body.inertia) * imp.mass_scale
+        body.fullinertia = np.asarray(body.fullinertia) * imp.mass_scale
+    trunk = spec.body("trunk")
+    trunk.mass *= imp.trunk_mass_scale
+    trunk.inertia = np.asarray(trunk.inertia) * imp.trunk_mass_scale
+    trunk.fullinertia = np.asarray(trunk.fullinertia) * imp.trunk_mass_scale
+    trunk.ipos = np.asarray(trunk.ipos) + np.asarray(imp.trunk_com_offset)
+    for leg_index, leg in enumerate(LEGS):
+        s = OUTWARD_SIGN[leg_index]
+        hip = spec.joint(joint_name(leg, "hip_yaw")).parent
+        hip.pos = np.asarray(hip.pos) + np.array([0.0, s * imp.hip_offset_delta[leg_index], 0.0])
+        for joint, delta in (
+            ("knee", imp.thigh_length_delta[leg_index]),
+            ("ankle_pitch", imp.shank_length_delta[leg_index]),
+        ):
+            body = spec.joint(joint_name(leg, joint)).parent
+            pos = np.asarray(body.pos)
+            body.pos = pos * (1.0 + delta / np.linalg.norm(pos))
+        for j, joint in enumerate(JOINT_NAMES):
+            i = 6 * leg_index + j
+            name = joint_name(leg, joint)
+            servo = spec.joint(name)
+            servo.ref = servo.ref - imp.joint_offset[i]
+            act = spec.actuator(name)
+            kp = act.gainprm[0] * imp.servo_gain_scale[i]
+            act.gainprm[0] = kp
+            act.biasprm[1] = -kp
+            if imp.backlash[i] > 0.0 or math.isfinite(imp.elasticity[i]):
+                servo.parent.add_joint(
+                    name=f"{name}_gear",
+                    type=_HINGE,
+                    axis=servo.axis,
+                    pos=servo.pos,
+                    armature=GEAR_ARMATURE,
+                    damping=GEAR_DAMPING,
+                )
+                half = imp.backlash[i] / 2
+                stiffness = imp.elasticity[i] if math.isfinite(imp.elasticity[i]) else 1e4
+                tendon = spec.add_tendon(
+                    name=f"{name}_play", stiffness=stiffness, springlength=[-half, half]
+                )
+                tendon.wrap_joint(f"{name}_gear", 1.0)
+
+
+def imported_model(individual: Individual, timestep: float = 0.002) -> mujoco.MjModel:
+    """The compiled MuJoCo model of an imported robot's individual."""
+    source = individual.source
+    assert source is not None
+    check_source(source)
+    spec, _ = normalized_spec(source)
+    apply_imperfections(spec, individual)
+    spec.option.timestep = timestep
+    return compile_spec(spec, source.path)
+
+
+def check_source(source: MjcfSource) -> None:
+    """The model file must still be there and be the file the individual was made from."""
+    path = Path(source.path)
+    if not path.is_file():
+        raise RobotFileError(f"MJCF file {source.path!r} does not exist")
+    if file_sha256(path) != source.sha256:
+        raise RobotFileError(
+            f"MJCF file {source.path!r} changed since this robot was made from it (sha256 "
+            f"{source.sha256[:16]}...); load the robot again"
+        )
+
+
+def skeleton_of(source: MjcfSource) -> Skeleton:
+    """The nominal model's kinematic tree (``robot.skeleton``), read from the compiled model."""
+    spec, _ = normalized_spec(source)
+    model = compile_spec(spec, source.path)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    obj = mujoco.mjtObj
+    chains, lengths = [], []
+    for leg in LEGS:
+        ids = [mujoco.mj_name2id(model, obj.mjOBJ_JOINT, joint_name(leg, j)) for j in JOINT_NAMES]
+        bodies = [int(model.jnt_bodyid[j]) for j in ids]
+        previous = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "trunk")
+        body_pos, body_quat = [], []
+        for b in bodies:
+            pos, quat = _relative_frame(model, data, previous, b)
+            body_pos.append(pos)
+            body_quat.append(quat)
+            previous = b
+        sole = mujoco.mj_name2id(model, obj.mjOBJ_SITE, f"{leg}_sole")
+        if model.site_bodyid[sole] != bodies[-1]:
+            raise RobotFileError("the sole site must sit on the ankle roll body")
+        chains.append(
+            LegChain(
+                body_pos=tuple(body_pos),
+                body_quat=tuple(body_quat),
+                joint_pos=tuple(tuple(model.jnt_pos[j]) for j in ids),
+                joint_axis=tuple(tuple(model.jnt_axis[j]) for j in ids),
+                sole_pos=tuple(model.site_pos[sole]),
+                sole_quat=tuple(model.site_quat[sole]),
+            )
+        )
+        anchors = data.xanchor[ids]
+        thigh = float(np.linalg.norm(anchors[3] - anchors[2]))
+        shank = float(np.linalg.norm(anchors[4] - anchors[3]))
+        reach = float(np.linalg.norm(data.site_xpos[sole] - anchors[2]))
+        lengths.append((thigh, shank, reach))
+    head = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "head")
+    zone = mujoco.mj_name2id(model, obj.mjOBJ_SITE, "left_sole_zone")
+    thigh, shank, reach = np.mean(lengths, axis=0)
+    return Skeleton(
+        legs=(chains[0], chains[1]),
+        thigh_length=float(thigh),
+        shank_length=float(shank),
+        leg_length=float(reach),
+        foot_length=float(2 * (model.site_size[zone][0] - 0.01)),
+        foot_width=float(2 * (model.site_size[zone][1] - 0.01)),
+        servo_speed=source.servo_speed,
+        head_center=tuple(model.body_ipos[head]) if head >= 0 else (0.0, 0.0, 0.15),
+    )
+
+
+def _relative_frame(model: mujoco.MjModel, data: mujoco.MjData, a: int, b: int):
+    """Body ``b``'s frame in body ``a``'s, composed through the bodies between them (whose
+    joints, if any, are at their zero)."""
+    path = []
+    while b != a:
+        if b <= 0:
+            raise RobotFileError("a leg joint's body does not hang from the previous one")
+        path.append(b)
+        b = int(model.body_parentid[b])
+    pos, quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    for body in reversed(path):
+        moved = np.empty(3)
+        mujoco.mju_rotVecQuat(moved, model.body_pos[body], quat)
+        pos = pos + moved
+        composed = np.empty(4)
+        mujoco.mju_mulQuat(composed, quat, model.body_quat[body])
+        quat = composed
+    return tuple(pos), tuple(quat)
+
+
+def source_of(path: Path, legs: LegMap | None = None, **servo: float) -> MjcfSource:
+    """The ``MjcfSource`` of a model file (its sha256 taken now)."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise RobotFileError(f"MJCF file {str(path)!r} does not exist")
+    return MjcfSource(path=str(path), sha256=file_sha256(path), legs=legs, **servo)
+
+
+def environment_path(name: str) -> Path | None:
+    value = os.environ.get(name)
+    return Path(value) if value else None

@@ -1,0 +1,278 @@
+"""Robots from their own MJCF files: the ROBOTIS OP3 and a made-up biped (tests/data/biped.xml)."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from stepcast.cli import main
+from stepcast.errors import ModelNameError, RobotFileError
+from stepcast.gait.cpg import LEGS
+from stepcast.gait.leg_interface import JOINT_NAMES
+from stepcast.robot.individuals import Individual
+from stepcast.robot.kinematics import feet_forward_kinematics
+from stepcast.robot.leg_map import guess_leg_joints
+from stepcast.robot.skeleton import Skeleton
+from stepcast.sim.imported import REP_AXES, normalized_spec
+from stepcast.sim.mjcf import ModelIndex, joint_name, load_model
+from stepcast.sim.robots import OP3_FILE, find_op3, load_robot, op3_available
+
+BIPED = Path(__file__).parent / "data" / "biped.xml"
+needs_op3 = pytest.mark.skipif(not op3_available(), reason="the OP3's op3.xml is not found")
+
+
+def robot(name: str) -> Individual:
+    return load_robot(str(BIPED) if name == "biped" else name)
+
+
+@pytest.mark.parametrize("name", ["biped", pytest.param("op3", marks=needs_op3)])
+def test_skeleton_forward_kinematics_matches_mujoco_to_1e9(name, rng):
+    individual = robot(name)
+    assert isinstance(individual.dimensions, Skeleton)
+    model = load_model(individual)
+    index = ModelIndex.of(model)
+    data = mujoco.MjData(model)
+    joints = rng.uniform(-0.8, 0.8, (200, 2, 6))
+    joints[..., 3] = rng.uniform(0.0, 2.0, (200, 2))  # knee
+    p_fk, R_fk = feet_forward_kinematics(joints, individual.dimensions)
+    for k in range(len(joints)):
+        data.qpos[:] = model.qpos0
+        data.qpos[:3] = rng.normal(0, 1, 3)  # FK is relative to the trunk: its pose must not matter
+        quat = rng.normal(0, 1, 4)
+        data.qpos[3:7] = quat / np.linalg.norm(quat)
+        data.qpos[index.servo_qpos] = joints[k].reshape(12)
+        mujoco.mj_kinematics(model, data)
+        R_trunk = data.xmat[index.trunk_body].reshape(3, 3)
+        for leg in range(2):
+            site = index.sole_sites[leg]
+            p = R_trunk.T @ (data.site_xpos[site] - data.xpos[index.trunk_body])
+            R = R_trunk.T @ data.site_xmat[site].reshape(3, 3)
+            np.testing.assert_allclose(p_fk[k, leg], p, atol=1e-9)
+            np.testing.assert_allclose(R_fk[k, leg], R, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["biped", pytest.param("op3", marks=needs_op3)])
+def test_leg_joints_turn_the_way_the_leg_interface_says(name):
+    """After the import every leg joint's axis, in the trunk frame, is the REP-103 axis."""
+    model = load_model(robot(name))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    R_world_trunk = data.xmat[trunk].reshape(3, 3)
+    for leg in LEGS:
+        for joint in JOINT_NAMES:
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint_name(leg, joint))
+            axis = R_world_trunk.T @ data.xaxis[j]
+            np.testing.assert_allclose(axis, REP_AXES[joint], atol=0.04)  # biped: a 2-deg plate
+
+
+@needs_op3
+def test_the_shipped_op3_leg_map_is_what_the_importer_finds_by_itself():
+    import tomllib
+
+    from stepcast.robot.leg_map import MjcfSource
+    from stepcast.sim.imported import file_sha256
+
+    shipped = tomllib.loads(OP3_FILE.read_text())["mjcf"]["legs"]
+    model = mujoco.MjModel.from_xml_string(
+        normalized_spec(load_robot("op3").source)[0].to_xml()  # the names it was given
+    )
+    assert model.njnt == 21
+    path = find_op3()
+    bare = MjcfSource(path=str(path), sha256=file_sha256(path), legs=None)
+    _, legs = normalized_spec(bare)
+    assert [list(j) for j in legs.joints] == [shipped[leg]["joints"] for leg in LEGS]
+    assert [list(s) for s in legs.signs] == [shipped[leg]["signs"] for leg in LEGS]
+    assert legs.trunk == shipped["trunk"] and legs.head == shipped["head"]
+
+
+@needs_op3
+def test_op3_segments_and_soles_are_the_published_model():
+    skeleton = load_robot("op3").dimensions
+    assert skeleton.thigh_length == pytest.approx(0.11015, abs=1e-12)
+    assert skeleton.shank_length == pytest.approx(0.11, abs=1e-12)
+    # the two foot boxes of op3.xml: x 0.024 +- 0.0635, y from -0.0265 to 0.0515, bottom -0.0305
+    np.testing.assert_allclose(skeleton.legs[0].sole_pos, [0.024, 0.0125, -0.0305], atol=1e-12)
+    np.testing.assert_allclose(skeleton.legs[1].sole_pos, [0.024, -0.0125, -0.0305], atol=1e-12)
+    assert (skeleton.foot_length, skeleton.foot_width) == pytest.approx((0.127, 0.078))
+
+
+def test_guessing_needs_exactly_one_joint_per_name():
+    names = [f"{s}_{j}" for s in ("l", "r") for j in ("hip_yaw", "hip_roll", "hip_pitch")]
+    assert guess_leg_joints(names) is None
+    names += [f"{s}_{j}" for s in ("l", "r") for j in ("knee", "ank_pitch", "ank_roll")]
+    left, right = guess_leg_joints(names)
+    assert left == ("l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee", "l_ank_pitch", "l_ank_roll")
+    assert right[0] == "r_hip_yaw"
+
+
+@needs_op3
+def test_worn_op3_carries_its_imperfections_into_the_model():
+    worn = load_robot("op3:worn")
+    nominal = load_model(load_robot("op3"))
+    model = load_model(worn)
+    imp = worn.imperfections
+    index = ModelIndex.of(model)
+    assert np.all(index.gear_qpos >= 0) and np.all(ModelIndex.of(nominal).gear_qpos == -1)
+    names = [joint_name(leg, j) for leg in LEGS for j in JOINT_NAMES]
+    for i, name in enumerate(names):
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        n = mujoco.mj_name2id(nominal, mujoco.mjtObj.mjOBJ_JOINT, name)
+        # the link angle is the servo's plus the offset: qpos0 (= ref) moves by minus the offset
+        assert model.qpos0[model.jnt_qposadr[j]] == pytest.approx(
+            nominal.qpos0[nominal.jnt_qposadr[n]] - imp.joint_offset[i], abs=1e-12
+        )
+        a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        assert model.actuator_gainprm[a, 0] == pytest.approx(21.1 * imp.servo_gain_scale[i])
+    trunk = index.trunk_body
+    assert model.body_mass[trunk] == pytest.approx(
+        nominal.body_mass[trunk] * imp.mass_scale * imp.trunk_mass_scale
+    )
+    knee = model.jnt_bodyid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_knee")]
+    assert np.linalg.norm(model.body_pos[knee]) == pytest.approx(
+        0.11015 + imp.thigh_length_delta[0]
+    )
+
+
+@pytest.mark.parametrize("name", ["biped", pytest.param("op3:worn", marks=needs_op3)])
+def test_an_imported_individual_survives_its_own_metadata(name):
+    individual = robot(name)
+    again = Individual.from_dict(individual.to_dict())
+    assert again == individual
+    a, b = load_model(individual), load_model(again)
+    assert a.nq == b.nq and np.array_equal(a.body_pos, b.body_pos)
+
+
+def test_a_model_file_that_changed_is_refused(tmp_path):
+    path = tmp_path / "biped.xml"
+    path.write_text(BIPED.read_text())
+    individual = load_robot(str(path))
+    path.write_text(BIPED.read_text().replace('mass="1.5"', 'mass="1.6"'))
+    with pytest.raises(RobotFileError, match="changed since this robot was made"):
+        load_model(individual)
+
+
+def test_missing_meshes_are_dropped_with_one_notice_and_visuals_stand_in(caplog, tmp_path):
+    path = tmp_path / "biped.xml"
+    path.write_text(BIPED.read_text())
+    with caplog.at_level(logging.WARNING, logger="stepcast"):
+        model = load_model(load_robot(str(path)))
+        load_model(load_robot(str(path)))
+    notices = [r for r in caplog.records if "mesh file(s) missing" in r.getMessage()]
+    assert len(notices) == 1
+    assert model.nmesh == 0
+    visuals = (model.geom_contype == 0) & (model.geom_conaffinity == 0)
+    assert visuals.sum() >= 12  # the legs' links, the trunk and the head
+    # the explicit inertials alone: 1.5 + 0.2 + 2 x 0.71 kg, none from the visuals
+    assert model.body_subtreemass[1] == pytest.approx(3.12, abs=1e-9)
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+NO_LEGS = """<mujoco><worldbody><body name="torso" pos="0 0 1"><freejoint/>
+<geom type="box" size=".1 .1 .1"/><body name="arm"><joint name="shoulder"/>
+<geom type="capsule" fromto="0 0 0 0 0 -.2" size=".02"/></body></body></worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("no legs", "has no two 6-joint legs.*its joints are: shoulder"),
+        ("unknown joint", "names joint 'l_hip_yawn'.*its joints are: .*left_hip_yaw"),
+        ("does not compile", "does not compile"),
+        ("does not parse", "does not parse"),
+    ],
+)
+def test_bad_model_files_give_one_line_exit_2_and_write_nothing(tmp_path, capsys, case, message):
+    if case == "no legs":
+        spec = str(_write(tmp_path, "noleg.xml", NO_LEGS))
+    elif case == "unknown joint":
+        joints = [f'"{joint_name("left", j)}"' for j in JOINT_NAMES]
+        joints[0] = '"l_hip_yawn"'
+        right = [f'"{joint_name("right", j)}"' for j in JOINT_NAMES]
+        spec = str(
+            _write(
+                tmp_path,
+                "robot.toml",
+                f'[mjcf]\nfile = "{BIPED}"\n[mjcf.legs.left]\njoints = [{", ".join(joints)}]\n'
+                f"[mjcf.legs.right]\njoints = [{', '.join(right)}]\n",
+            )
+        )
+    elif case == "does not compile":
+        text = BIPED.read_text().replace(
+            'size="0.055 0.03 0.004"/>', 'size="0.055 0.03 0.004" material="none"/>'
+        )
+        spec = str(_write(tmp_path, "broken.xml", text))
+    else:
+        spec = str(_write(tmp_path, "cut.xml", BIPED.read_text()[:500]))
+    out = tmp_path / "out"
+    code = main(["walk", "--robot", spec, "--minutes", "0.1", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len([line for line in err if "error:" in line]) == 1, err
+    assert any(__import__("re").search(message, line) for line in err), err
+    assert not out.exists()
+
+
+def test_a_leg_map_naming_a_joint_the_model_lacks_lists_the_models_joints():
+    from stepcast.robot.leg_map import LegMap
+    from stepcast.sim.imported import source_of
+
+    joints = tuple(joint_name("left", j) for j in JOINT_NAMES)
+    bad = LegMap(joints=(("nope", *joints[1:]), tuple(joint_name("right", j) for j in JOINT_NAMES)))
+    with pytest.raises(ModelNameError, match=r"names joint 'nope'.*left_hip_yaw, left_hip_roll"):
+        normalized_spec(source_of(BIPED, bad))
+
+
+@needs_op3
+def test_op3_walks_and_its_steps_are_detected_against_ground_truth(tmp_path):
+    """The whole capture chain on the OP3: a session, its C3D, the detected steps and the truth."""
+    from stepcast.sim.session import detection_report, session_steps
+
+    out = tmp_path / "op3"
+    assert (
+        main(["walk", "--robot", "op3", "--minutes", "0.5", "--seed", "3", "--out", str(out)]) == 0
+    )
+    steps = session_steps(out)
+    report = detection_report(out)
+    assert len(steps) > 60  # 30 s at about 3.5 steps/s, less the settle
+    assert report["precision"] > 0.95 and report["recall"] > 0.9
+    usable = steps.dropna(subset=["true_q_sagittal"])
+    # the footsteps from the C3D markers against the simulator's true footsteps: the capture's
+    # noise (0.5 mm per marker) and the detection's timing, not the model's geometry
+    err = np.hypot(
+        usable["q_sagittal"] - usable["true_q_sagittal"],
+        usable["q_lateral"] - usable["true_q_lateral"],
+    )
+    assert np.median(err) < 0.005
+
+
+def test_op3_variants_and_a_missing_model_file(monkeypatch, tmp_path):
+    from stepcast.errors import UnknownRobotError
+    from stepcast.sim import robots
+
+    with pytest.raises(UnknownRobotError, match="valid OP3s: op3, op3:worn, op3:random:SEED"):
+        load_robot("op3:shiny")
+    monkeypatch.setattr(robots, "_CANDIDATE_FOLDERS", ())
+    monkeypatch.delenv("STEPCAST_OP3_MJCF", raising=False)
+    monkeypatch.setitem(__import__("sys").modules, "robot_descriptions", None)
+    with pytest.raises(robots.ModelNotFoundError, match="STEPCAST_OP3_MJCF"):
+        load_robot("op3")
+    assert not op3_available()
+
+
+@needs_op3
+def test_op3_random_individuals_differ_and_repeat():
+    a, b = load_robot("op3:random:1"), load_robot("op3:random:2")
+    assert a.imperfections != b.imperfections
+    assert load_robot("op3:random:1") == a
+    assert dataclasses.replace(a, imperfections=b.imperfections, name=b.name) == b
