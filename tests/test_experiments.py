@@ -15,6 +15,9 @@ from stepcast.predict.validation import cross_validate, folds, step_arrays, usab
 from stepcast.report.experiments import residual_correlations
 from stepcast.report.feedback import COMPARED
 from stepcast.report.reproduce import ReproduceConfig, reproduce
+from stepcast.sim.robots import op3_available
+
+needs_op3 = pytest.mark.skipif(not op3_available(), reason="the OP3's op3.xml is not found")
 
 
 def synthetic_steps(rng, n=400, robot="ariane"):
@@ -174,12 +177,41 @@ def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_pat
     bit: everything but the feedback section."""
     _, metrics = quick_results
     off = reproduce(
-        tmp_path / "off", dataclasses.replace(ReproduceConfig.quick(seed=3), feedback=False)
+        tmp_path / "off",
+        dataclasses.replace(ReproduceConfig.quick(seed=3), feedback=False, imported=()),
     )
-    assert "feedback" not in off.metrics
-    assert json.dumps(off.metrics) == json.dumps(
-        {k: v for k, v in metrics.items() if k != "feedback"}
-    )
+    assert "feedback" not in off.metrics and "imported" not in off.metrics
+    off.metrics["config"].pop("imported")
+    expected = {k: v for k, v in metrics.items() if k not in ("feedback", "imported")}
+    expected["config"] = {k: v for k, v in metrics["config"].items() if k != "imported"}
+    assert json.dumps(off.metrics) == json.dumps(expected)
+
+
+@needs_op3
+def test_the_op3_rows_beside_ariane_and_conny(quick_results):
+    """Issue 12: the OP3 group's paper experiments, models, steps and planning walks, and its
+    rows in the report's tables."""
+    out, metrics = quick_results
+    imported = metrics["imported"]
+    assert imported["robots"] == ["op3", "op3:worn"]
+    assert set(imported["steps"]["per_robot"]) == {"op3", "op3:worn"}
+    datas = [row["data"] for row in imported["table"]]
+    assert "op3 (trained on" in " ".join(datas) and "full set" in datas
+    for key in ("correlations", "models", "drift_5s", "dead_reckoning", "drift_limits"):
+        assert imported[key], key
+    for stem in ("op3", "op3-worn"):
+        assert (out / "models" / f"{stem}.json").is_file()
+        assert (out / "models" / f"{stem}-footprint.json").is_file()
+    assert set(pd.read_parquet(out / "steps-imported.parquet")["robot"]) == {"op3", "op3:worn"}
+    rows = pd.read_parquet(out / "planning-imported.parquet")
+    assert set(rows["robot"]) == {"op3"} and len(rows) == 2 * 6  # planners x targets
+    report = (out / "report.md").read_text()
+    assert "| **OP3** op3 | random |" in report
+    assert "| **OP3** op3 | planner, learned model |" in report
+    assert "**op3:worn**" in report  # its block of the dead-reckoning tables
+    # the kinematic rows are the OP3's own skeleton, not stepcast's robots': its zero step is
+    # its stance width (hip spacing 0.07 m plus the halt pose's outward roll)
+    assert imported["step_size"]["zero_step_cm"] != metrics["step_size"]["zero_step_cm"]
 
 
 def test_fit_and_predict_cli(quick_results, tmp_path, capsys):

@@ -21,6 +21,8 @@ from stepcast.geometry import wrap_angle
 from stepcast.predict.base import FOOTPRINT, leg_indices, require_target
 from stepcast.predict.models import FOOTPRINT_BREAK, TermPredictor, footprint_targets, target_values
 from stepcast.predict.validation import folds, step_arrays
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 
 HORIZONS = (1.0, 2.0, 5.0, 10.0, 30.0)  # [s]
 START_EVERY = 5  # a window starts at every fifth step
@@ -134,6 +136,7 @@ def cross_validated_footsteps(
     gait: GaitConfig,
     models: Sequence[tuple[str, str]],
     k: int = 4,
+    dims: BodyPlan = NOMINAL,
 ) -> tuple[dict[str, tuple[NDArray[np.float64], str]], NDArray[np.int64]]:
     """Each ``(model, target)``'s footsteps of every step (n, 3, table row order), predicted by
     the model fitted on the other k - 1 contiguous time blocks, and each row's block.
@@ -151,7 +154,7 @@ def cross_validated_footsteps(
         g_test, leg_test, _, _ = step_arrays(steps.iloc[test])
         for model, target in models:
             y = target_values(steps.iloc[train], target)
-            predictor = TermPredictor(model, target, gait)
+            predictor = TermPredictor(model, target, gait, dims)
             if model != "kinematic":
                 predictor.fit(g, leg, y)
             predicted[f"{model}/{target}"][0][test] = predictor.footsteps(g_test, leg_test)
@@ -164,11 +167,12 @@ def cross_validated_drift(
     models: Sequence[tuple[str, str]],
     horizons: Sequence[float] = HORIZONS,
     k: int = 4,
+    dims: BodyPlan = NOMINAL,
 ) -> dict[str, dict[str, dict[str, float]]]:
     """Drift of each ``(model, target)`` fitted on k - 1 contiguous time blocks and chained on the
     held-out block, every window inside one held-out block. Names are ``"model/target"``."""
     steps = steps.reset_index(drop=True)
-    predicted, fold = cross_validated_footsteps(steps, gait, models, k)
+    predicted, fold = cross_validated_footsteps(steps, gait, models, k, dims)
     return drift(steps, predicted, horizons, allowed=fold)
 
 

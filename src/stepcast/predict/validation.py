@@ -20,6 +20,8 @@ from stepcast.predict.baselines import CommandedPredictor, ScaledCommandPredicto
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.predict.linear import LearnedPredictor
 from stepcast.predict.models import TermPredictor
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 from stepcast.step_transform import step_transform
 
 Q_COLUMNS = ("q_sagittal", "q_lateral", "q_yaw")
@@ -78,19 +80,27 @@ def step_arrays(steps: pd.DataFrame) -> tuple[NDArray, NDArray, NDArray, NDArray
 
 
 def make_predictors(
-    train: pd.DataFrame, gait: GaitConfig, names: Sequence[str] = PREDICTORS
+    train: pd.DataFrame,
+    gait: GaitConfig,
+    names: Sequence[str] = PREDICTORS,
+    dims: BodyPlan = NOMINAL,
 ) -> dict[str, Predictor]:
-    """The named predictors, those that learn fitted on ``train``."""
+    """The named predictors, those that learn fitted on ``train``; ``dims`` is the nominal body
+    the kinematic ones know."""
     g, leg, q, _ = step_arrays(train)
     makers = {
-        "kinematic": lambda: KinematicPredictor(gait),
+        "kinematic": lambda: KinematicPredictor(gait, dims),
         "commanded": lambda: CommandedPredictor(gait),
         "scaled command": lambda: ScaledCommandPredictor().fit(g, leg, q),
         "learned": lambda: LearnedPredictor(gait).fit(g, leg, q),
         # the family of ``models``, on the paper's target, for the tables with baselines
-        "calibrated kinematic": lambda: TermPredictor("calibrated", "paper", gait).fit(g, leg, q),
-        "linear (3 leg angles)": lambda: TermPredictor("linear", "paper", gait).fit(g, leg, q),
-        "hybrid": lambda: TermPredictor("hybrid", "paper", gait).fit(g, leg, q),
+        "calibrated kinematic": lambda: TermPredictor("calibrated", "paper", gait, dims).fit(
+            g, leg, q
+        ),
+        "linear (3 leg angles)": lambda: TermPredictor("linear", "paper", gait, dims).fit(
+            g, leg, q
+        ),
+        "hybrid": lambda: TermPredictor("hybrid", "paper", gait, dims).fit(g, leg, q),
     }
     return {name: makers[name]() for name in names}
 
@@ -129,6 +139,7 @@ def cross_validate(
     scheme: str,
     rng: np.random.Generator,
     names: Sequence[str] = PREDICTORS,
+    dims: BodyPlan = NOMINAL,
 ) -> dict[str, Errors]:
     """Out-of-fold errors of the named predictors, concatenated over the k folds.
 
@@ -139,7 +150,7 @@ def cross_validate(
     for test_index in folds(steps, k, scheme, rng):
         mask = np.zeros(len(steps), dtype=bool)
         mask[test_index] = True
-        result = evaluate(make_predictors(steps[~mask], gait, names), steps[mask])
+        result = evaluate(make_predictors(steps[~mask], gait, names, dims), steps[mask])
         for name, err in result.items():
             out[name].append(err)
     return {

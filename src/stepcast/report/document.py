@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -112,21 +114,136 @@ def write_report(folder: Path, results: Results) -> None:
 
 def report_markdown(results: Results) -> str:
     m = results.metrics
+    targets = results.config.planning_targets
+
+    def planning(metrics: dict) -> list[str]:
+        return _planning(metrics, targets)
+
     sections = (
         _introduction(results),
-        _prediction(m),
-        _exhaustion(m),
-        _baselines(m),
-        _drift(m),
-        _dead_reckoning(m),
-        _step_size(m),
-        _planning(results),
+        _imported_introduction(m),
+        *(
+            _with_imported(section, m)
+            for section in (
+                _prediction,
+                _exhaustion,
+                _baselines,
+                _drift,
+                _dead_reckoning,
+                _step_size,
+                planning,
+            )
+        ),
         _feedback(m),
-        _detection(m),
+        _with_imported(_detection, m),
         _figures(m),
         _times(results.times),
     )
     return "\n".join(line for section in sections for line in section) + "\n"
+
+
+def _imported_introduction(m: dict) -> list[str]:
+    imported = m.get("imported")
+    if imported is None:
+        return []
+    robots = imported["robots"]
+    walked = ", ".join(
+        f"{name}: {w['falls']} falls in {w['steps']} steps"
+        for name, w in imported["walked"].items()
+    )
+    return [
+        "",
+        f"Beside them, robots nobody here designed: {', '.join(robots)}, from the ROBOTIS OP3's "
+        "published MuJoCo model (its own masses, inertias, joints and servos; the OP3's gait "
+        "settings in `robot/op3.toml`). They share one gait, so the paper's experiments run on "
+        "them as on ariane and conny, transfer between them included; their rows in each table "
+        f"are marked **{_label(robots)}** ({imported['steps']['usable']} usable steps; {walked}). "
+        "They walk open loop only.",
+    ]
+
+
+def _label(robots: list[str]) -> str:
+    return "OP3" if all(r == "op3" or r.startswith("op3:") for r in robots) else "imported"
+
+
+def _with_imported(section: Callable[[dict], list[str]], m: dict) -> list[str]:
+    """The section for ``m`` with the imported robots' (``m["imported"]``) results in it: each
+    table followed by the same table's rows for them, marked; blocks per robot (``**robot**``)
+    followed by theirs; text without a table followed by theirs, marked."""
+    lines = section(m)
+    imported = m.get("imported")
+    if imported is None:
+        return lines
+    label = f"**{_label(imported['robots'])}**"
+    theirs = dict(_segments(section(imported)))
+    out: list[str] = []
+    for heading, body in _segments(lines):
+        other = theirs.get(heading)
+        if other is None:
+            out += body
+        elif any(_ROBOT_BLOCK.match(line) for line in body):
+            first = next(i for i, line in enumerate(other) if _ROBOT_BLOCK.match(line))
+            out += [*body, "", *other[first:]]
+        elif any(line.startswith("|") for line in body):
+            out += _merge_tables(body, other, label)
+        else:
+            out += body
+            out += [
+                f"{label}: {line}" if line and not line.startswith("#") else line for line in other
+            ]
+    return out
+
+
+_ROBOT_BLOCK = re.compile(r"^\*\*[^*]+\*\*$")
+
+
+def _segments(lines: list[str]) -> list[tuple[str, list[str]]]:
+    """The lines cut at each heading: (heading, its lines with the heading)."""
+    segments: list[tuple[str, list[str]]] = []
+    for line in lines:
+        if line.startswith("#") or not segments:
+            segments.append((line if line.startswith("#") else "", []))
+        segments[-1][1].append(line)
+    return segments
+
+
+def _merge_tables(lines: list[str], other: list[str], label: str) -> list[str]:
+    """``lines`` with, after each table, the rows of the table in ``other`` with the same
+    header (in order), each marked with ``label``."""
+    extra = _tables(other)
+    merged: list[str] = []
+    i = 0
+    while i < len(lines):
+        if not lines[i].startswith("|"):
+            merged.append(lines[i])
+            i += 1
+            continue
+        j = i
+        while j < len(lines) and lines[j].startswith("|"):
+            j += 1
+        merged += lines[i:j]
+        for k, (header, rows) in enumerate(extra):
+            if header == lines[i]:
+                merged += [f"| {label} {row[1:].lstrip()}" for row in rows]
+                del extra[k]
+                break
+        i = j
+    return merged
+
+
+def _tables(lines: list[str]) -> list[tuple[str, list[str]]]:
+    """(header, body rows) of each Markdown table in ``lines``."""
+    tables, i = [], 0
+    while i < len(lines):
+        if lines[i].startswith("|"):
+            j = i
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            tables.append((lines[i], lines[i + 2 : j]))
+            i = j
+        else:
+            i += 1
+    return tables
 
 
 def markdown_to_html(markdown: str) -> str:
@@ -450,14 +567,14 @@ def _drift_limits(limits: dict) -> list[str]:
     return lines
 
 
-def _planning(results: Results) -> list[str]:
-    plan = results.metrics["planning"]["summary"]
+def _planning(m: dict, targets: int) -> list[str]:
+    plan = m["planning"]["summary"]
     low, high = TARGET_DISTANCE
     lines = [
         "",
         "## Footstep planning to a target (beyond the paper)",
         "",
-        f"{results.config.planning_targets} random targets per robot, {low:g}-{high:g} m away with "
+        f"{targets} random targets per robot, {low:g}-{high:g} m away with "
         "any heading, for either foot; walked in closed loop, re-planning from every measured "
         f"footstep. A hit is within {100 * HIT_POSITION:g} cm (half a tennis ball) and "
         f"{np.degrees(HIT_YAW):g} degrees; a fall is a miss. The falls are the open-loop gait's; "

@@ -36,6 +36,8 @@ from stepcast.predict.validation import (
     step_arrays,
     summary,
 )
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 from stepcast.step_transform import step_transform
 
 DRIFT_HORIZON = 5.0  # [s] of dead reckoning, how the field compares odometry
@@ -50,20 +52,21 @@ def paper_table(
     transfer_steps: int = 500,
     k: int = FOLDS,
     names: tuple[str, ...] = PREDICTORS,
+    dims: BodyPlan = NOMINAL,
 ) -> list[dict[str, object]]:
     """Rows of the paper's table: full set, each robot alone (both fold schemes), and transfer,
-    for the ``names`` of ``validation.make_predictors``."""
+    for the ``names`` of ``validation.make_predictors`` (``dims``: the robots' nominal body)."""
     robots = sorted(steps["robot"].unique())
     gait = _common_gait(gaits, robots)
     rows = []
     for scheme in ("random", "blocks"):
-        result = cross_validate(steps, gait, k, scheme, rng, names)
+        result = cross_validate(steps, gait, k, scheme, rng, names, dims)
         rows.append(
             {"data": "full set", "folds": scheme, **{n: summary(e) for n, e in result.items()}}
         )
         for robot in robots:
             alone = steps[steps["robot"] == robot]
-            result = cross_validate(alone, gaits[robot], k, scheme, rng, names)
+            result = cross_validate(alone, gaits[robot], k, scheme, rng, names, dims)
             rows.append(
                 {"data": robot, "folds": scheme, **{n: summary(e) for n, e in result.items()}}
             )
@@ -74,7 +77,7 @@ def paper_table(
         pick = rng.choice(len(others), size=min(transfer_steps, len(others)), replace=False)
         train = others.iloc[np.sort(pick)]
         result = evaluate(
-            make_predictors(train, gaits[robot], names), steps[steps["robot"] == robot]
+            make_predictors(train, gaits[robot], names, dims), steps[steps["robot"] == robot]
         )
         rows.append(
             {
@@ -216,10 +219,12 @@ def learning_curve(
     return out
 
 
-def step_sizes(steps: pd.DataFrame, gait: GaitConfig) -> NDArray[np.float64]:
+def step_sizes(
+    steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan = NOMINAL
+) -> NDArray[np.float64]:
     """Step size [m]: how far each footstep lands from where the halt pose would put it, |p - p_halt|."""
     g, leg, _, p = step_arrays(steps)
-    halt = KinematicPredictor(gait).footsteps(np.zeros_like(g), leg)
+    halt = KinematicPredictor(gait, dims).footsteps(np.zeros_like(g), leg)
     return np.hypot(*(p[:, :2] - halt[:, :2]).T)
 
 
@@ -274,7 +279,7 @@ DEAD_RECKONING_MODELS = (
 
 
 def dead_reckoning(
-    steps: pd.DataFrame, gaits: dict[str, GaitConfig]
+    steps: pd.DataFrame, gaits: dict[str, GaitConfig], dims: BodyPlan = NOMINAL
 ) -> dict[str, dict[str, dict[str, dict[str, object]]]]:
     """Per robot, each model's drift over ``odometry.HORIZONS`` (and per command region) with
     time-block cross-validation (``odometry.cross_validated_drift``)."""
@@ -284,6 +289,7 @@ def dead_reckoning(
             gaits[robot],
             DEAD_RECKONING_MODELS,
             HORIZONS,
+            dims=dims,
         )
         for robot in sorted(steps["robot"].unique())
     }
@@ -294,7 +300,9 @@ LIMIT_MODELS = (("kinematic", "footprint"), ("calibrated", "footprint"), ("hybri
 FLEXIBLE = "hybrid + boosted trees"  # on the command now and two steps before, leg, step interval
 
 
-def drift_limits(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, object]:
+def drift_limits(
+    steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan = NOMINAL
+) -> dict[str, object]:
     """What limits dead reckoning with a predictor of the command: the per-step residuals of the
     footprint models (time-block cross-validated), their lag-1 correlation between consecutive
     steps, and the error of a stride (two consecutive steps, one of each leg), which is what
@@ -310,7 +318,7 @@ def drift_limits(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, object]:
 
     steps = steps.sort_values(["session", "time"], kind="stable").reset_index(drop=True)
     y = target_values(steps, "footprint")
-    predicted, fold = cross_validated_footsteps(steps, gait, LIMIT_MODELS)
+    predicted, fold = cross_validated_footsteps(steps, gait, LIMIT_MODELS, dims=dims)
     g, leg, _, _ = step_arrays(steps)
     t = steps["time"].to_numpy(dtype=float)
     session = steps["session"].astype(str).to_numpy()
@@ -325,7 +333,7 @@ def drift_limits(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, object]:
     for i in range(int(fold.max()) + 1):
         train, test = (fold != i) & defined, fold == i
         # the trees learn the hybrid's in-sample residual on the training blocks
-        hybrid = TermPredictor("hybrid", "footprint", gait)
+        hybrid = TermPredictor("hybrid", "footprint", gait, dims)
         hybrid.fit(g[fold != i], leg[fold != i], y[fold != i])
         residual = y[train] - hybrid.footsteps(g[train], leg[train])
         residual[:, 2] = wrap_angle(residual[:, 2])
@@ -354,11 +362,13 @@ def drift_limits(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, object]:
     return {"steps_per_5s": float(np.median(per_5s)), "models": out}
 
 
-def paper_step_sizes(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, float]:
+def paper_step_sizes(
+    steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan = NOMINAL
+) -> dict[str, float]:
     """Step size in the paper's sense, |p| from support to landing foot [cm], and the zero step
     (the kinematic footstep at g = 0, the stance width) beside the paper's 12 cm."""
     *_, p = step_arrays(steps)
-    zero = KinematicPredictor(gait).footsteps(np.zeros((1, 3)), np.array([0]))[0]
+    zero = KinematicPredictor(gait, dims).footsteps(np.zeros((1, 3)), np.array([0]))[0]
     return {
         "paper_sense_mean_cm": float(100 * np.hypot(p[:, 0], p[:, 1]).mean()),
         "zero_step_cm": float(100 * np.hypot(zero[0], zero[1])),

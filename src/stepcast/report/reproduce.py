@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,7 +49,10 @@ from stepcast.report.experiments import (
     residual_correlations,
     step_sizes,
 )
-from stepcast.robot.individuals import Individual, load_individual
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.individuals import Individual
+from stepcast.robot.kinematics import BodyPlan
+from stepcast.sim.robots import load_robot
 
 METRICS_FORMAT = "stepcast-metrics/1"
 #: The learned model the planners use, for the target they need (the closed loop steps from where
@@ -81,6 +85,10 @@ class ReproduceConfig:
     feedback: bool = True
     #: the planners' largest |g|_1 with feedback on (open loop: ``COMMAND_LIMIT``)
     feedback_command_limit: float = FEEDBACK_COMMAND_LIMIT
+    #: robots nobody here designed, a second group with its own gait: the paper's experiments on
+    #: them (transfer between them included) and the planners on the first; skipped, with one
+    #: line, where their model file is not found (``sim.robots.find_op3``)
+    imported: tuple[str, ...] = ("op3", "op3:worn")
 
     def __post_init__(self) -> None:
         if not 0 < self.feedback_command_limit <= 3:
@@ -169,6 +177,18 @@ class Results:
     planning: Planning
     times: dict[str, float]  # [s] per stage
     feedback: Feedback | None = None  # with ``config.feedback``
+    imported: Imported | None = None  # with ``config.imported`` and their model found
+
+
+@dataclass(frozen=True)
+class Imported:
+    """The robots nobody here designed, as their own group (``metrics["imported"]``)."""
+
+    metrics: dict[str, object]
+    steps: pd.DataFrame
+    gaits: dict[str, GaitConfig]
+    experiments: Experiments
+    planning: Planning
 
 
 class _Stages:
@@ -195,25 +215,45 @@ def with_feedback(individual: Individual) -> Individual:
 def _simulate_one(robot: str, minutes: float, seed: int, out: str, feedback: bool) -> str:
     from stepcast.sim.session import walk_session
 
-    individual = load_individual(robot)
+    individual = load_robot(robot)
     walk_session(with_feedback(individual) if feedback else individual, minutes, seed, Path(out))
     return out
 
 
-def simulate_sessions(config: ReproduceConfig, folder: Path) -> tuple[list[Path], list[Path]]:
-    """One session per robot, and one more with feedback (``config.feedback``), in parallel
-    processes; returns the open-loop and the feedback sessions."""
+def file_stem(robot: str) -> str:
+    """A robot's name in file names (``op3:worn`` -> ``op3-worn``)."""
+    return robot.replace(":", "-")
+
+
+def simulate_sessions(
+    config: ReproduceConfig, folder: Path, imported: tuple[str, ...] = ()
+) -> tuple[list[Path], list[Path], list[Path]]:
+    """One session per robot, one more with feedback (``config.feedback``), and one per
+    ``imported`` robot, in parallel processes; returns the open-loop, the feedback and the
+    imported robots' sessions."""
     jobs = [(robot, False, f"{robot}-{config.seed}") for robot in config.robots]
     if config.feedback:
         jobs += [(r, True, f"{r}-{FEEDBACK_SUFFIX}-{config.seed}") for r in config.robots]
+    jobs += [(r, False, f"{file_stem(r)}-{config.seed}") for r in imported]
+    # the longest first, so that no worker is left with one at the end
+    order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in imported, i))
     with worker_pool(min(config.workers, len(jobs))) as pool:
-        futures = [
-            pool.submit(_simulate_one, robot, config.minutes, config.seed, str(folder / name), fb)
-            for robot, fb, name in jobs
-        ]
-        paths = [Path(p) for p in results(futures)]
+        futures = {
+            i: pool.submit(
+                _simulate_one,
+                jobs[i][0],
+                config.minutes,
+                config.seed,
+                str(folder / jobs[i][2]),
+                jobs[i][1],
+            )
+            for i in order
+        }
+        done = dict(zip(order, results([futures[i] for i in order]), strict=True))
+    paths = [Path(done[i]) for i in range(len(jobs))]
     n = len(config.robots)
-    return paths[:n], paths[n:]
+    m = 2 * n if config.feedback else n
+    return paths[:n], paths[n:m], paths[m:]
 
 
 def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, dict]]:
@@ -225,18 +265,30 @@ def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, d
 
 
 def run_experiments(
-    steps: pd.DataFrame, gaits: dict[str, GaitConfig], config: ReproduceConfig, rng
+    steps: pd.DataFrame,
+    gaits: dict[str, GaitConfig],
+    config: ReproduceConfig,
+    rng,
+    dims: BodyPlan = NOMINAL,
 ) -> Experiments:
-    """The paper's table, Table 1, richer models, learning curve, drift and step sizes."""
+    """The paper's table, Table 1, richer models, learning curve, drift and step sizes, for
+    robots of one nominal body ``dims``."""
     pooled_gait = gaits[config.robots[0]]
     same_config = len({gaits[r] for r in config.robots}) == 1
-    sizes = step_sizes(steps, pooled_gait)
-    predictors = make_predictors(steps, pooled_gait)
+    sizes = step_sizes(steps, pooled_gait, dims)
+    predictors = make_predictors(steps, pooled_gait, dims=dims)
     errs = evaluate(predictors, steps)
     same_folds = copy.deepcopy(rng)  # the baseline table's random folds are the paper table's
-    table = paper_table(steps, gaits, rng, config.transfer_steps) if same_config else []
+    table = paper_table(steps, gaits, rng, config.transfer_steps, dims=dims) if same_config else []
     baselines = (
-        paper_table(steps, gaits, same_folds, config.transfer_steps, names=BASELINE_PREDICTORS)
+        paper_table(
+            steps,
+            gaits,
+            same_folds,
+            config.transfer_steps,
+            names=BASELINE_PREDICTORS,
+            dims=dims,
+        )
         if same_config
         else []
     )
@@ -250,7 +302,7 @@ def run_experiments(
         learning_curve=curve,
         drift_5s=drift(steps, predictors),
         step_size={
-            **paper_step_sizes(steps, pooled_gait),
+            **paper_step_sizes(steps, pooled_gait, dims),
             "mean_cm": float(100 * sizes.mean()),
             **{
                 f"{name}_error_share": float(errs[name][0].mean() / sizes.mean())
@@ -266,9 +318,9 @@ def run_experiments(
             pooled_gait,
             held_out=True,
         ),
-        dead_reckoning=dead_reckoning(steps, gaits),
+        dead_reckoning=dead_reckoning(steps, gaits, dims),
         drift_limits={
-            robot: drift_limits(steps[steps["robot"] == robot], gaits[robot])
+            robot: drift_limits(steps[steps["robot"] == robot], gaits[robot], dims)
             for robot in config.robots
         },
     )
@@ -357,6 +409,73 @@ def run_feedback(
     return Feedback(metrics, feedback_steps, planning)
 
 
+def imported_robots(config: ReproduceConfig) -> tuple[str, ...]:
+    """``config.imported``, or none with one line on stderr where the OP3's model is not found."""
+    from stepcast.sim.robots import OP3_HINT, op3_available
+
+    needs_op3 = any(r == "op3" or r.startswith("op3:") for r in config.imported)
+    if needs_op3 and not op3_available():
+        print(f"stepcast reproduce: the OP3 rows are skipped: {OP3_HINT}", file=sys.stderr)
+        return ()
+    return config.imported
+
+
+def run_imported(
+    robots: tuple[str, ...], directories: list[Path], config: ReproduceConfig, out: Path
+) -> Imported:
+    """The paper's experiments on the imported robots (one gait between them, so the transfer
+    between them is measured as between ariane and conny), their models in ``out/models``
+    (``<robot>.json`` and ``<robot>-footprint.json``, ``:`` written ``-``), their steps in
+    ``out/steps-imported.parquet``, and the planners walked on the first of them."""
+    from stepcast.report.planning import evaluate_planning, summarise_planning
+
+    individuals = {r: load_robot(r) for r in robots}
+    gaits = {r: ind.gait for r, ind in individuals.items()}
+    all_steps, detection = extract_sessions(directories)
+    write_table(all_steps, out / "steps-imported.parquet")
+    steps = usable_steps(all_steps)
+    group = dataclasses.replace(config, robots=robots)
+    model, target = PLANNING_MODEL
+    predictors = {}
+    for robot, individual in individuals.items():
+        fit_predictor(steps, individual).save(out / "models" / f"{file_stem(robot)}.json")
+        fitted = fit_predictor(steps, individual, model=model, target=target)
+        fitted.save(out / "models" / f"{file_stem(robot)}-{target}.json")
+        predictors[robot] = {
+            "learned": fitted.predictor,
+            "kinematic": KinematicPredictor(individual.gait, individual.dimensions),
+        }
+    bodies = {ind.dimensions for ind in individuals.values()}
+    if len(bodies) != 1:
+        raise InvalidConfigError(
+            f"imported robots {', '.join(robots)}: the group needs one nominal body (one model file)"
+        )
+    experiments = run_experiments(
+        steps, gaits, group, np.random.default_rng([config.seed, 2]), bodies.pop()
+    )
+    planned = robots[0]  # the first, the nominal OP3: the planners need a walk that stays up
+    rows = evaluate_planning(
+        {planned: predictors[planned]},
+        config.planning_targets,
+        config.seed,
+        config.workers,
+        individuals={planned: individuals[planned]},
+        methods=PLANNERS,  # the naive controller's walks are the longest, and the time is short
+    )
+    planning = Planning(summarise_planning(rows), rows)
+    write_table(pd.DataFrame(rows), out / "planning-imported.parquet")
+    counts = {robot: int((steps["robot"] == robot).sum()) for robot in robots}
+    metrics = {
+        "robots": list(robots),
+        "steps": {"detected": len(all_steps), "usable": len(steps), "per_robot": counts},
+        "detection": detection,
+        "walked": {d.name: _walked(d) for d in directories},
+        **experiments.metrics(),
+        "planning": {"summary": planning.summary},
+    }
+    return Imported(metrics, steps, gaits, experiments, planning)
+
+
 def _jsonable(value: object) -> object:
     """JSON keys are strings (the learning curve's are step counts)."""
     if isinstance(value, dict):
@@ -376,7 +495,8 @@ def reproduce(
     from stepcast.report.document import write_figures, write_report
 
     config = config or ReproduceConfig()
-    individuals: dict[str, Individual] = {r: load_individual(r) for r in config.robots}
+    imported = imported_robots(config)
+    individuals: dict[str, Individual] = {r: load_robot(r) for r in config.robots}
     gaits = {robot: ind.gait for robot, ind in individuals.items()}
     stages = _Stages(report)
     total_start = time.perf_counter()
@@ -385,7 +505,9 @@ def reproduce(
     # (same numbers) and kept an interrupt waiting while its threads spun on a loaded machine
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
         (tmp / "sessions").mkdir()
-        sessions = stages.run("simulate", lambda: simulate_sessions(config, tmp / "sessions"))
+        sessions = stages.run(
+            "simulate", lambda: simulate_sessions(config, tmp / "sessions", imported)
+        )
         directories = sessions[0]
         all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
         write_table(all_steps, tmp / "steps.parquet")
@@ -421,12 +543,17 @@ def reproduce(
         experiments = stages.run("experiments", lambda: run_experiments(steps, gaits, config, rng))
         planning = stages.run("planning", lambda: run_planning(footprint_models, gaits, config))
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
+        imported_metrics = None
+        if imported:
+            imported_metrics = stages.run(
+                "imported robots", lambda: run_imported(imported, sessions[2], config, tmp)
+            )
         feedback = None
         if feedback_steps is not None:
             feedback = stages.run(
                 "feedback",
                 lambda: run_feedback(
-                    steps, feedback_steps, sessions, individuals, config, tmp / "models"
+                    steps, feedback_steps, sessions[:2], individuals, config, tmp / "models"
                 ),
             )
             feedback.metrics["detection"] = detection_fb
@@ -447,11 +574,20 @@ def reproduce(
                 **experiments.metrics(),
                 "planning": {"summary": planning.summary},
                 **({"feedback": feedback.metrics} if feedback is not None else {}),
+                **({"imported": imported_metrics.metrics} if imported_metrics else {}),
             }
         )
         write_json(tmp / "metrics.json", metrics)
         results = Results(
-            config, metrics, steps, gaits, experiments, planning, stages.times, feedback
+            config,
+            metrics,
+            steps,
+            gaits,
+            experiments,
+            planning,
+            stages.times,
+            feedback,
+            imported_metrics,
         )
         stages.run("figures", lambda: write_figures(tmp / "figures", results))
         stages.times["total"] = time.perf_counter() - total_start
