@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job on the built-in robots: simulate and capture ariane and conny, extract their
-# footsteps, fit the predictors and run the paper's experiments -> results/report.html
+# The main job on the built-in robots: simulate and capture ariane and conny (and the ROBOTIS OP3
+# where its model is found: ../shared/data/robotis-op3/), extract their footsteps, fit the
+# predictors and run the paper's experiments -> results/report.html
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

@@ -276,3 +276,30 @@ def test_op3_random_individuals_differ_and_repeat():
     assert a.imperfections != b.imperfections
     assert load_robot("op3:random:1") == a
     assert dataclasses.replace(a, imperfections=b.imperfections, name=b.name) == b
+
+
+@needs_op3
+def test_the_whole_pipeline_on_the_op3_from_the_command_line(tmp_path, capsys):
+    """walk, steps, fit, predict, odometry, plan and render on the worn OP3."""
+    import json
+
+    s = tmp_path / "session"
+    assert (
+        main(["walk", "--robot", "op3:worn", "--minutes", "1", "--seed", "5", "--out", str(s)]) == 0
+    )
+    assert main(["steps", str(s), "--out", str(tmp_path / "steps.parquet")]) == 0
+    foot = tmp_path / "foot.json"
+    args = ["fit", str(tmp_path / "steps.parquet"), "--robot", "op3:worn"]
+    assert main([*args, "--model", "hybrid", "--target", "footprint", "--out", str(foot)]) == 0
+    doc = json.loads(foot.read_text())
+    assert doc["configuration"]["dimensions"]["kind"] == "skeleton"  # the OP3's own tree
+    capsys.readouterr()
+    assert main(["predict", "--model", str(foot), "--command", "0.5,0,0.2", "--leg", "left"]) == 0
+    assert capsys.readouterr().out.strip()
+    assert main(["odometry", str(s), "--model", str(foot), "--out", str(tmp_path / "odo")]) == 0
+    plan = tmp_path / "plan"
+    target = ["--target", "0.5,0.1,0.3", "--foot", "right", "--out", str(plan)]
+    assert main(["plan", "--robot", "op3:worn", "--model", str(foot), *target]) == 0
+    assert any(plan.iterdir())
+    assert main(["render", "--robot", "op3", "--out", str(tmp_path / "op3.png")]) == 0
+    assert (tmp_path / "op3.png").stat().st_size > 10_000

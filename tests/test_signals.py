@@ -98,7 +98,9 @@ def _check(result: dict[str, object], out: Path, signum: int, complete: str) -> 
 @pytest.mark.slow
 def test_signals_during_reproduce_quick(tmp_path):
     rng = np.random.default_rng(10)
-    delays = rng.uniform(0.3, 22.0, TRIES)  # a quick run takes about 22 s here
+    # a quick run takes about 55 s here with the OP3 rows; the tries stop it in its first 22 s
+    # (simulate to planning), which keeps this test at about 4 minutes
+    delays = rng.uniform(0.3, 22.0, TRIES)
     tries = [
         (["reproduce", "--quick"], tmp_path / f"try{i}" / "results", float(d), SIGNALS[i % 2])
         for i, d in enumerate(delays)

@@ -744,7 +744,7 @@ def _plan(args: argparse.Namespace) -> int:
     predictor = (
         load_model(args.model, individual.gait)
         if args.model
-        else KinematicPredictor(individual.gait)
+        else KinematicPredictor(individual.gait, individual.dimensions)
     )
     require_target(
         predictor,
