@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import stepcast  # noqa: F401  (picks MuJoCo's offscreen backend before a test module imports it)
+
 
 @pytest.fixture
 def rng() -> np.random.Generator:

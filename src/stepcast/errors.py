@@ -66,3 +66,14 @@ class RenderError(StepcastError):
 class OutputError(StepcastError, OSError):
     """An output path stepcast must not or cannot write: it holds what stepcast did not write, or
     it is not writable."""
+
+
+def check_keys(
+    table: dict, allowed: set[str], where: str, error: type[StepcastError] = InvalidConfigError
+) -> None:
+    """Raise ``error`` naming the keys of ``table`` outside ``allowed``, and the valid ones."""
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise error(
+            f"{where}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(allowed))}"
+        )

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError
+from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError, check_keys
 from stepcast.gait.control import GaitConfig
 from stepcast.robot.dimensions import NOMINAL, RobotDimensions
 from stepcast.robot.kinematics import body_plan_from_dict
@@ -223,21 +223,25 @@ def load_individual(spec: str) -> Individual:
     )
 
 
-def load_robot_file(path: Path) -> Individual:
-    """Read a robot TOML file (format in ``docs/robot-file.md``)."""
+def read_robot_toml(path: Path) -> dict:
+    """The tables of a robot TOML file; ``RobotFileError`` if it is missing or not TOML."""
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RobotFileError(f"robot file {str(path)!r} does not exist") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RobotFileError(f"robot file {str(path)!r} is not valid TOML: {exc}") from None
-    allowed = {"name", "dimensions", "imperfections", "gait"}
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise RobotFileError(
-            f"robot file {str(path)!r}: unknown key(s) {', '.join(unknown)}; valid: "
-            f"{', '.join(sorted(allowed))}"
-        )
+
+
+def load_robot_file(path: Path) -> Individual:
+    """Read a robot TOML file (format in ``docs/robot-file.md``)."""
+    data = read_robot_toml(path)
+    check_keys(
+        data,
+        {"name", "dimensions", "imperfections", "gait"},
+        f"robot file {str(path)!r}",
+        RobotFileError,
+    )
     name = data.get("name", Path(path).stem)
     if not isinstance(name, str) or not name:
         raise RobotFileError(f"robot file {str(path)!r}: name must be a non-empty string")

@@ -23,7 +23,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from stepcast.errors import InvalidConfigError
+from stepcast.errors import InvalidConfigError, check_keys
 from stepcast.gait.cpg import LEGS
 from stepcast.gait.leg_interface import JOINT_NAMES
 
@@ -110,13 +110,7 @@ def read_leg_map(table: object, where: str) -> LegMap | None:
         return None
     if not isinstance(table, dict):
         raise InvalidConfigError(f"{where}: [mjcf.legs] must be a table")
-    allowed = {"left", "right", "trunk", "head"}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise InvalidConfigError(
-            f"{where}: [mjcf.legs] unknown key(s) {', '.join(unknown)}; valid: "
-            f"{', '.join(sorted(allowed))}"
-        )
+    check_keys(table, {"left", "right", "trunk", "head"}, f"{where}: [mjcf.legs]")
     joints, signs, soles = [], [], []
     for leg in LEGS:
         entry = table.get(leg)

@@ -407,24 +407,20 @@ def _add_world(spec: mujoco.MjSpec) -> None:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
-    spec.add_texture(
-        name="sky",
-        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.55, 0.7, 0.9],
-        rgb2=[0.95, 0.97, 1.0],
-        width=256,
-        height=256,
+    textures = (  # sim.mjcf's sky and floor
+        ("sky", "SKYBOX", "GRADIENT", [0.55, 0.7, 0.9], [0.95, 0.97, 1.0]),
+        ("grid", "2D", "CHECKER", [0.82, 0.84, 0.86], [0.72, 0.74, 0.77]),
     )
-    spec.add_texture(
-        name="grid",
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.82, 0.84, 0.86],
-        rgb2=[0.72, 0.74, 0.77],
-        width=256,
-        height=256,
-    )
+    for name, kind, builtin, rgb1, rgb2 in textures:
+        spec.add_texture(
+            name=name,
+            type=getattr(mujoco.mjtTexture, f"mjTEXTURE_{kind}"),
+            builtin=getattr(mujoco.mjtBuiltin, f"mjBUILTIN_{builtin}"),
+            rgb1=rgb1,
+            rgb2=rgb2,
+            width=256,
+            height=256,
+        )
     grid = spec.add_material(name="grid", texrepeat=[8, 8], reflectance=0.05)
     grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.worldbody.add_light(

@@ -20,18 +20,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError
+from stepcast.errors import InvalidConfigError, RobotFileError, UnknownRobotError, check_keys
 from stepcast.gait.control import GaitConfig
 from stepcast.robot.individuals import (
     Imperfections,
     Individual,
     _replace_checked,
     load_individual,
+    read_robot_toml,
 )
 from stepcast.robot.leg_map import LegMap, MjcfSource, read_leg_map
 from stepcast.robot.skeleton import Skeleton
@@ -100,7 +100,7 @@ def load_robot(spec: str) -> Individual:
             source=source,
         )
     if path.suffix == ".toml" and path.is_file():
-        data = _read_toml(path)
+        data = read_robot_toml(path)
         if "mjcf" in data:
             return robot_from_file(path, data)
     return load_individual(spec)
@@ -108,7 +108,7 @@ def load_robot(spec: str) -> Individual:
 
 def _op3(spec: str) -> Individual:
     variant = spec.removeprefix("op3").removeprefix(":")
-    data = _read_toml(OP3_FILE)
+    data = read_robot_toml(OP3_FILE)
     data["mjcf"]["file"] = str(find_op3())
     base = robot_from_file(OP3_FILE, data)
     if variant == "":
@@ -125,37 +125,17 @@ def _op3(spec: str) -> Individual:
     return dataclasses.replace(base, name=spec, imperfections=imperfections)
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RobotFileError(f"robot file {str(path)!r} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RobotFileError(f"robot file {str(path)!r} is not valid TOML: {exc}") from None
-
-
 _MJCF_KEYS = {"file", "legs", "servo_speed", "servo_gain", "servo_torque"}
 
 
 def robot_from_file(path: Path, data: dict) -> Individual:
     """An imported robot from a robot file's tables (``[mjcf]``, ``[gait]``, ``[imperfections]``)."""
     where = f"robot file {str(path)!r}"
-    allowed = {"name", "mjcf", "imperfections", "gait"}
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise RobotFileError(
-            f"{where}: unknown key(s) {', '.join(unknown)}; valid with [mjcf]: "
-            f"{', '.join(sorted(allowed))}"
-        )
+    check_keys(data, {"name", "mjcf", "imperfections", "gait"}, where, RobotFileError)
     table = data["mjcf"]
     if not isinstance(table, dict) or "file" not in table:
         raise RobotFileError(f'{where}: [mjcf] needs file = "path/to/model.xml"')
-    unknown = sorted(set(table) - _MJCF_KEYS)
-    if unknown:
-        raise RobotFileError(
-            f"{where}: [mjcf] unknown key(s) {', '.join(unknown)}; valid: "
-            f"{', '.join(sorted(_MJCF_KEYS))}"
-        )
+    check_keys(table, _MJCF_KEYS, f"{where}: [mjcf]", RobotFileError)
     try:
         legs = read_leg_map(table.get("legs"), where)
         servo = {
