@@ -41,7 +41,7 @@ def session(
         individual, commands, sim, imu_rng=np.random.default_rng([seed, IMU_STREAM])
     )
     wall = time.perf_counter() - start
-    steps = len(truth_table(rec, sim))
+    steps = len(truth_table(rec, sim, gait=individual.gait))
     return len(rec.falls), len(rec.stumbles), steps, float(rec.valid.mean()), wall
 
 

@@ -36,3 +36,20 @@ def test_touchdown_table_reads_the_pose_at_touchdown():
     np.testing.assert_allclose(table["yaw"], yaw)
     np.testing.assert_allclose(table[["qw", "qx", "qy", "qz"]].to_numpy()[0], quat[0, 0])
     np.testing.assert_allclose(quat_yaw(quat[0, 0]), yaw)
+
+
+def test_a_scuff_of_the_support_foot_is_no_touchdown():
+    """A touch-down ends a swing of at least a quarter step: the support foot that leaves the
+    ground for a few ticks as the other lands (the OP3's) is not a step."""
+    from stepcast.gait.control import GaitConfig
+    from stepcast.sim.truth import min_airborne_ticks, touchdown_ticks
+
+    assert min_airborne_ticks(GaitConfig(), 0.01) == 7  # 0.25 / 3.53 steps/s = 71 ms
+    assert min_airborne_ticks(GaitConfig(step_frequency=1.0), 0.01) == 25
+    assert min_airborne_ticks(GaitConfig(step_frequency=6.0), 0.01) == 4
+    contact = np.ones(100, dtype=bool)
+    contact[20:25] = False  # a 5-tick scuff: lands again at 25
+    contact[50:75] = False  # a 25-tick swing: lands at 75
+    valid = np.ones(100, dtype=bool)
+    np.testing.assert_array_equal(touchdown_ticks(contact, valid, 7), [75])
+    np.testing.assert_array_equal(touchdown_ticks(contact, valid, 3), [25, 75])

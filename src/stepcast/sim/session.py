@@ -41,7 +41,13 @@ from stepcast.robot.markers import marker_labels
 from stepcast.sim.capture import CaptureConfig, CaptureStream
 from stepcast.sim.commands import CommandSchedule, random_commands
 from stepcast.sim.simulator import SessionRecord, SimulationConfig, session_chunks
-from stepcast.sim.truth import match_steps, touchdowns, true_footsteps
+from stepcast.sim.truth import (
+    MIN_AIRBORNE,
+    match_steps,
+    min_airborne_ticks,
+    touchdowns,
+    true_footsteps,
+)
 
 GAIT_LOG = "session.gait.parquet"
 TRUTH = "session.truth.parquet"
@@ -108,10 +114,15 @@ def trunk_table(rec: SessionRecord) -> pd.DataFrame:
 
 
 def truth_table(
-    rec: SessionRecord, sim: SimulationConfig, start: int = 0, last_contact: list[int] | None = None
+    rec: SessionRecord,
+    sim: SimulationConfig,
+    start: int = 0,
+    last_contact: list[int] | None = None,
+    gait: GaitConfig | None = None,
 ) -> pd.DataFrame:
     """The true touch-downs of a record, or of one piece of it (``truth.touchdowns``: ``start`` is
-    the piece's first tick, ``last_contact`` carries each foot's last contact between pieces)."""
+    the piece's first tick, ``last_contact`` carries each foot's last contact between pieces);
+    ``gait`` (the walking one) sets how long a swing lasts at least (``min_airborne_ticks``)."""
     return touchdowns(
         rec.time,
         rec.contact_force,
@@ -119,6 +130,7 @@ def truth_table(
         rec.sole_matrix,
         rec.valid,
         threshold=sim.contact_threshold * rec.body_weight,
+        min_airborne=MIN_AIRBORNE if gait is None else min_airborne_ticks(gait, sim.gait_dt),
         trunk_position=rec.trunk_position,
         trunk_quaternion=rec.trunk_quaternion,
         start=start,
@@ -230,7 +242,7 @@ def walk_session(
                         piece.time, piece.command, piece.phase, piece.joints_measured, piece.valid
                     )
                 trunk.add(trunk_table(piece))
-                truth_parts.append(truth_table(piece, sim, start, last_contact))
+                truth_parts.append(truth_table(piece, sim, start, last_contact, individual.gait))
                 xy, valid = piece.trunk_position[:, :2], piece.valid
                 if last_trunk is not None:  # the pair across the pieces' boundary
                     xy = np.concatenate([last_trunk[0][None], xy])

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from stepcast.gait.control import GaitConfig
 from stepcast.gait.cpg import LEGS
 from stepcast.geometry import quat_rotate, quat_yaw, relative_pose, rotate, wrap_angle
 from stepcast.robot.dimensions import NOMINAL
@@ -18,8 +19,18 @@ from stepcast.robot.markers import foot_centroid_offset
 from stepcast.sim.mjcf import matrix_quaternions
 
 #: Ticks a foot must be off the ground before a contact counts as a touch-down, so that a foot
-#: that chatters on landing is one touch-down.
+#: that chatters on landing is one touch-down: at least this many, and at least ``SWING_SHARE``
+#: of a step (``min_airborne_ticks``).
 MIN_AIRBORNE = 3
+#: A touch-down ends a swing: the foot was in the air for at least this share of a step. A support
+#: foot that scuffs off and back as the other lands (the OP3's, for 3-7 ticks, ~90 times in 5
+#: minutes) is not a step; real swings last 60-90 % of a step.
+SWING_SHARE = 0.25
+
+
+def min_airborne_ticks(gait: GaitConfig, gait_dt: float) -> int:
+    """Ticks in the air before a contact is a touch-down, for a gait of ``gait.step_frequency``."""
+    return max(MIN_AIRBORNE, round(SWING_SHARE / (gait.step_frequency * gait_dt)))
 
 
 def touchdown_ticks(

@@ -24,7 +24,7 @@ from stepcast.geometry import quat_rotate, quat_yaw
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import foot_centroid_offset
 from stepcast.sim.simulator import Body, SimulationConfig, gait_activity, gait_schedule
-from stepcast.sim.truth import TouchdownDetector
+from stepcast.sim.truth import TouchdownDetector, min_airborne_ticks
 
 STEP_TIMEOUT = 2.0  # [s]: a foot lands every 1 / step_frequency s; none in this long is a failure
 
@@ -68,7 +68,7 @@ class Walker:
         self.phase = 0.0  # [rad]
         self.ticks = 0  # gait ticks since the start, settling included
         self.walked = 0  # gait ticks walked
-        self.touchdowns = TouchdownDetector()
+        self.touchdowns = TouchdownDetector(min_airborne_ticks(individual.gait, self.sim.gait_dt))
         self.offsets = [foot_centroid_offset(leg, individual.dimensions) for leg in range(2)]
         for _ in range(round(self.sim.settle_time / self.sim.gait_dt)):
             self.tick(np.zeros(3), stand=True)
