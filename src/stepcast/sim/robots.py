@@ -108,20 +108,22 @@ def load_robot(spec: str) -> Individual:
 
 def _op3(spec: str) -> Individual:
     variant = spec.removeprefix("op3").removeprefix(":")
-    data = read_robot_toml(OP3_FILE)
-    data["mjcf"]["file"] = str(find_op3())
-    base = robot_from_file(OP3_FILE, data)
     if variant == "":
-        return base
-    if variant == "worn":
-        seed, severity = OP3_WORN
+        imperfections = None
+    elif variant == "worn":
+        imperfections = Imperfections.sample(np.random.default_rng(OP3_WORN[0]), OP3_WORN[1])
     elif variant.startswith("random:") and variant.removeprefix("random:").isdigit():
-        seed, severity = int(variant.removeprefix("random:")), 1.0
+        seed = int(variant.removeprefix("random:"))
+        imperfections = Imperfections.sample(np.random.default_rng(seed), 1.0)
     else:
         raise UnknownRobotError(
             f"unknown robot {spec!r}; valid OP3s: op3, op3:worn, op3:random:SEED"
         )
-    imperfections = Imperfections.sample(np.random.default_rng(seed), severity)
+    data = read_robot_toml(OP3_FILE)
+    data["mjcf"]["file"] = str(find_op3())
+    base = robot_from_file(OP3_FILE, data)
+    if imperfections is None:
+        return base
     return dataclasses.replace(base, name=spec, imperfections=imperfections)
 
 
