@@ -245,9 +245,9 @@ def test_op3_walks_and_its_steps_are_detected_against_ground_truth(tmp_path):
     steps = session_steps(out)
     report = detection_report(out)
     assert len(steps) > 60  # 30 s at about 3.5 steps/s, less the settle
-    # the detector finds fewer of the OP3's steps than of stepcast's robots' (5 min of the report:
-    # recall 0.91 for the nominal OP3, 0.82 worn, against 0.99; docs/imported-robots.md)
-    assert report["precision"] > 0.95 and report["recall_observable"] > 0.8, report
+    # before a touch-down needed a quarter step in the air, the OP3's support foot scuffing off and
+    # back counted as one, and recall read 0.87 here (docs/imported-robots.md)
+    assert report["precision"] > 0.95 and report["recall_observable"] > 0.95, report
     usable = steps.dropna(subset=["true_q_sagittal"])
     # the footsteps from the C3D markers against the simulator's true footsteps: the capture's
     # noise (0.5 mm per marker) and the detection's timing, not the model's geometry
