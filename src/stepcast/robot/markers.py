@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from stepcast.gait.cpg import LEGS
 from stepcast.robot.dimensions import NOMINAL, RobotDimensions
@@ -52,14 +54,23 @@ def marker_positions(group: str, dims: RobotDimensions | Skeleton = NOMINAL) -> 
     On an imported robot (a ``Skeleton``) the feet's markers sit where they sit on stepcast's
     robots relative to the sole centre, and the head's relative to the head's centre.
     """
-    positions = np.asarray(MARKER_GROUPS[group][2], dtype=np.float64)
     if not isinstance(dims, Skeleton):
-        return positions
+        return np.asarray(MARKER_GROUPS[group][2], dtype=np.float64)
+    soles = (dims.sole_offset(0), dims.sole_offset(1))
+    return placed_marker_positions(group, soles, dims.head_center)
+
+
+def placed_marker_positions(
+    group: str, soles: Sequence[ArrayLike], head_center: ArrayLike
+) -> NDArray[np.float64]:
+    """``marker_positions`` on a robot whose soles (per leg, in the foot bodies' frames) and head
+    centre (in the head body's frame) are these [m]."""
+    positions = np.asarray(MARKER_GROUPS[group][2], dtype=np.float64)
     if group in FOOT_GROUPS:
         leg = FOOT_GROUPS.index(group)
-        return positions + dims.sole_offset(leg) - np.asarray(NOMINAL.sole_offset(leg))
+        return positions + np.asarray(soles[leg]) - np.asarray(NOMINAL.sole_offset(leg))
     if group == "head":
-        return positions + np.asarray(dims.head_center)
+        return positions + np.asarray(head_center)
     return positions
 
 

@@ -35,7 +35,7 @@ from stepcast.gait.cpg import LEGS, OUTWARD_SIGN
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.individuals import Individual
 from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
-from stepcast.robot.markers import MARKER_GROUPS, marker_positions
+from stepcast.robot.markers import MARKER_GROUPS, placed_marker_positions
 from stepcast.robot.skeleton import LegChain, Skeleton
 from stepcast.sim.mjcf import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
@@ -51,6 +51,8 @@ REP_AXES = {
     "ankle_roll": (1.0, 0.0, 0.0),
 }
 _HINGE = mujoco.mjtJoint.mjJNT_HINGE
+#: Where the head's markers go on a robot without a head body: above the trunk's origin [m].
+HEADLESS_CENTER = np.array([0.0, 0.0, 0.15])
 
 
 def file_sha256(path: Path) -> str:
@@ -313,7 +315,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     cam.alt.xyaxes = [0.6357, 0.7719, 0, -0.1396, 0.1150, 0.9835]
     trunk.add_site(name="imu", group=3)
-    skeleton = _provisional_skeleton(soles, head, source)
+    head_center = np.asarray(head.ipos) if head is not None else HEADLESS_CENTER
     for leg_index, (leg, foot) in enumerate(zip(LEGS, feet, strict=True)):
         centre, length, width, geoms = soles[leg_index]
         for g in geoms:
@@ -335,7 +337,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
         )
     for group, (prefix, body_name, _) in MARKER_GROUPS.items():
         body = spec.body(body_name) if body_name != "head" or head is not None else trunk
-        positions = marker_positions(group, skeleton)
+        positions = placed_marker_positions(group, [s[0] for s in soles], head_center)
         for i, p in enumerate(positions):
             body.add_site(
                 name=f"{prefix}{i + 1}",
@@ -372,27 +374,6 @@ def _rename_bodies(spec: mujoco.MjSpec, renamed: dict[str, str], path: str) -> N
     for eq in spec.equalities:
         eq.name1 = renamed.get(eq.name1, eq.name1)
         eq.name2 = renamed.get(eq.name2, eq.name2)
-
-
-def _provisional_skeleton(soles, head, source: MjcfSource) -> Skeleton:
-    """A skeleton with the soles and the head's centre (the marker layout needs no more)."""
-    chain = {
-        "body_pos": [[0.0, 0.0, 0.0]] * 6,
-        "body_quat": [[1.0, 0.0, 0.0, 0.0]] * 6,
-        "joint_pos": [[0.0, 0.0, 0.0]] * 6,
-        "joint_axis": [[0.0, 0.0, 1.0]] * 6,
-    }
-    centre = np.asarray(head.ipos) if head is not None else np.array([0.0, 0.0, 0.15])
-    return Skeleton(
-        legs=tuple(LegChain(sole_pos=tuple(s[0]), **chain) for s in soles),  # type: ignore[arg-type]
-        thigh_length=1.0,
-        shank_length=1.0,
-        leg_length=1.0,
-        foot_length=soles[0][1],
-        foot_width=soles[0][2],
-        servo_speed=source.servo_speed,
-        head_center=tuple(centre),
-    )
 
 
 def _is_position_servo(act: mujoco.MjsActuator) -> bool:
@@ -601,7 +582,7 @@ def skeleton_of(source: MjcfSource) -> Skeleton:
         foot_length=float(2 * (model.site_size[zone][0] - 0.01)),
         foot_width=float(2 * (model.site_size[zone][1] - 0.01)),
         servo_speed=source.servo_speed,
-        head_center=tuple(model.body_ipos[head]) if head >= 0 else (0.0, 0.0, 0.15),
+        head_center=tuple(model.body_ipos[head]) if head >= 0 else tuple(HEADLESS_CENTER),
     )
 
 
