@@ -157,3 +157,48 @@ def test_cli_bad_c3d_exits_2_with_one_line_and_no_output(tmp_path, capsys, rng):
     err = capsys.readouterr().err
     assert err.startswith("stepcast: error:") and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
+def test_the_c3d_parser_dies_with_a_parent_that_is_killed(good_c3d, tmp_path):
+    """A pool worker killed while its parser child runs must not leave the child behind (it
+    blocked for ever on the pipe and held the worker's stderr open)."""
+    import multiprocessing
+    import time
+
+    pid_file = tmp_path / "parser.pid"
+
+    def slow_parse(path):  # the parser child's work: tell its pid, then take a minute
+        pid_file.write_text(str(os.getpid()))
+        time.sleep(60)
+
+    def worker():  # a process that reads the file, as a pool's worker does
+        recording_module._parse = slow_parse  # the parser child forked from here inherits it
+        read_c3d(good_c3d)
+
+    parent = multiprocessing.get_context("fork").Process(target=worker)
+    parent.start()
+    deadline = time.monotonic() + 10
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline, "the parser child did not start"
+        time.sleep(0.02)
+    child = int(pid_file.read_text())
+    assert _alive(child)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.join()
+    deadline = time.monotonic() + 5  # the kernel kills it at once; 5 s for a loaded machine
+    while _alive(child) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    alive = _alive(child)
+    if alive:
+        os.kill(child, signal.SIGKILL)
+    assert not alive, "the parser child outlived its killed parent"

@@ -265,11 +265,34 @@ def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float
     return np.ascontiguousarray(np.transpose(xyz, (2, 1, 0)))
 
 
-def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child process
+def _die_with(parent: int) -> None:
+    """Make this process die with the process ``parent`` that forked it: killed by the kernel
+    when that one ends (Linux's PR_SET_PDEATHSIG), and at once if it is gone already. A parser
+    whose parent was killed (a pool's worker, on an interrupt) would otherwise block for ever on
+    the pipe no one reads, holding its parent's stderr open."""
+    import ctypes
+    import os
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _child(path: str, conn, parent: int) -> None:  # pragma: no cover - runs in the child process
     import faulthandler
     import signal
 
+    _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C, and kills us
+    # forked inside ``interrupts.held``: the parent's handlers and blocked mask are not this
+    # process's; SIGTERM and SIGHUP end it, as they end any process
+    for s in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGHUP})
     faulthandler.disable()  # a crash here is reported by the parent in one line, not as a dump
     try:
         try:
@@ -286,7 +309,7 @@ def _child(path: str, conn) -> None:  # pragma: no cover - runs in the child pro
 def _parse_isolated(path: Path) -> dict[str, object]:
     context = multiprocessing.get_context("fork")
     parent, child = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(str(path), child), daemon=True)
+    process = context.Process(target=_child, args=(str(path), child, os.getpid()), daemon=True)
     try:
         with interrupts.held():  # started whole, so that the ``except`` below can kill it
             process.start()
