@@ -256,12 +256,39 @@ def simulate_sessions(
     return paths[:n], paths[n:m], paths[m:]
 
 
-def extract_sessions(directories: list[Path]) -> tuple[pd.DataFrame, dict[str, dict]]:
-    """The steps of every session, and its step detection against ground truth."""
+Extracted = tuple[pd.DataFrame, dict[str, dict]]  # the steps, and detection per session
+
+
+def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, float]]:
     from stepcast.sim.session import detection_report, session_steps
 
-    steps = pd.concat([session_steps(d) for d in directories], ignore_index=True)
-    return steps, {d.name: detection_report(d) for d in directories}
+    return session_steps(Path(directory)), detection_report(Path(directory))
+
+
+def extract_sessions(directories: list[Path], workers: int = 1) -> Extracted:
+    """The steps of every session, and its step detection against ground truth; the sessions in
+    ``workers`` processes (the same tables for any number)."""
+    return extract_groups([directories], workers)[0]
+
+
+def extract_groups(groups: list[list[Path]], workers: int = 1) -> list[Extracted]:
+    """``extract_sessions`` of each group of sessions, all of them in one pool of ``workers``
+    processes; a table per group (their columns may differ: feedback steps have more)."""
+    flat = [d for group in groups for d in group]
+    if workers > 1 and len(flat) > 1:
+        with worker_pool(min(workers, len(flat))) as pool:
+            found = results([pool.submit(_extract_one, str(d)) for d in flat])
+    else:
+        found = [_extract_one(str(d)) for d in flat]
+    out, at = [], 0
+    for group in groups:
+        mine, at = found[at : at + len(group)], at + len(group)
+        if not group:
+            out.append((pd.DataFrame(), {}))
+            continue
+        steps = pd.concat([f[0] for f in mine], ignore_index=True)
+        out.append((steps, {d.name: f[1] for d, f in zip(group, mine, strict=True)}))
+    return out
 
 
 def run_experiments(
@@ -421,17 +448,22 @@ def imported_robots(config: ReproduceConfig) -> tuple[str, ...]:
 
 
 def run_imported(
-    robots: tuple[str, ...], directories: list[Path], config: ReproduceConfig, out: Path
+    robots: tuple[str, ...],
+    directories: list[Path],
+    config: ReproduceConfig,
+    out: Path,
+    extracted: Extracted | None = None,
 ) -> Imported:
     """The paper's experiments on the imported robots (one gait between them, so the transfer
     between them is measured as between ariane and conny), their models in ``out/models``
     (``<robot>.json`` and ``<robot>-footprint.json``, ``:`` written ``-``), their steps in
-    ``out/steps-imported.parquet``, and the planners walked on the first of them."""
+    ``out/steps-imported.parquet``, and the planners walked on the first of them; ``extracted``:
+    the sessions' steps and detection, where the caller has them."""
     from stepcast.report.planning import evaluate_planning, summarise_planning
 
     individuals = {r: load_robot(r) for r in robots}
     gaits = {r: ind.gait for r, ind in individuals.items()}
-    all_steps, detection = extract_sessions(directories)
+    all_steps, detection = extracted or extract_sessions(directories, config.workers)
     write_table(all_steps, out / "steps-imported.parquet")
     steps = usable_steps(all_steps)
     group = dataclasses.replace(config, robots=robots)
@@ -508,15 +540,14 @@ def reproduce(
         sessions = stages.run(
             "simulate", lambda: simulate_sessions(config, tmp / "sessions", imported)
         )
-        directories = sessions[0]
-        all_steps, detection = stages.run("steps", lambda: extract_sessions(directories))
+        # every session's steps in one pool: each on one core, they took 17-30 s one by one
+        extracted = stages.run("steps", lambda: extract_groups(list(sessions), config.workers))
+        all_steps, detection = extracted[0]
         write_table(all_steps, tmp / "steps.parquet")
         steps = usable_steps(all_steps)
         feedback_steps = None
         if config.feedback:
-            all_fb, detection_fb = stages.run(
-                "steps, feedback", lambda: extract_sessions(sessions[1])
-            )
+            all_fb, detection_fb = extracted[1]
             write_table(all_fb, tmp / "steps-feedback.parquet")
             feedback_steps = usable_steps(all_fb)
         rng = np.random.default_rng(config.seed)
@@ -546,7 +577,8 @@ def reproduce(
         imported_metrics = None
         if imported:
             imported_metrics = stages.run(
-                "imported robots", lambda: run_imported(imported, sessions[2], config, tmp)
+                "imported robots",
+                lambda: run_imported(imported, sessions[2], config, tmp, extracted[2]),
             )
         feedback = None
         if feedback_steps is not None:
