@@ -305,3 +305,15 @@ def test_the_whole_pipeline_on_the_op3_from_the_command_line(tmp_path, capsys):
     assert any(plan.iterdir())
     assert main(["render", "--robot", "op3", "--out", str(tmp_path / "op3.png")]) == 0
     assert (tmp_path / "op3.png").stat().st_size > 10_000
+
+
+def test_a_leg_map_sign_against_the_models_axis_is_refused():
+    from stepcast.robot.leg_map import LegMap
+    from stepcast.sim.imported import source_of
+
+    joints = tuple(tuple(joint_name(leg, j) for j in JOINT_NAMES) for leg in LEGS)
+    _, found = normalized_spec(source_of(BIPED, LegMap(joints=joints)))
+    assert found.signs[0] == (-1, 1, -1, 1, 1, -1)  # tests/data/biped.xml's left leg
+    wrong = ((1, *found.signs[0][1:]), found.signs[1])
+    with pytest.raises(RobotFileError, match="left leg's hip_yaw the sign \\+1, but its axis"):
+        normalized_spec(source_of(BIPED, LegMap(joints=joints, signs=wrong)))

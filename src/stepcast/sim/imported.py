@@ -178,7 +178,21 @@ def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs
             head = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, heads[-1])
     elif mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, head) < 0:
         raise ModelNameError(f"the leg map names head body {head!r}, which {path!r} lacks")
-    signs = legs.signs or _axis_signs(model, ids, trunk_id)
+    signs = _axis_signs(model, ids, trunk_id)
+    if legs.signs is not None and tuple(map(tuple, legs.signs)) != signs:
+        leg, joint = next(
+            (leg, joint)
+            for leg, given, found in zip(LEGS, legs.signs, signs, strict=True)
+            for joint, a, b in zip(JOINT_NAMES, given, found, strict=True)
+            if a != b
+        )
+        i = LEGS.index(leg)
+        raise RobotFileError(
+            f"the leg map gives the {leg} leg's {joint} the sign "
+            f"{legs.signs[i][JOINT_NAMES.index(joint)]:+d}, but its axis in {path!r} points the "
+            f"other way (sign {signs[i][JOINT_NAMES.index(joint)]:+d}); fix the sign or leave the "
+            "signs out"
+        )
     return _Legs(joints=legs.joints, signs=signs, trunk=str(trunk), head=head)
 
 
