@@ -108,6 +108,16 @@ def test_robot_ranges():
         StudyConfig(("random:1",), 1.0, 1, "op4")
 
 
+def test_an_imported_robot_is_no_population_base_yet(tmp_path):
+    from pathlib import Path
+
+    biped = Path(__file__).parent / "data" / "biped.xml"
+    robot_file = tmp_path / "biped.toml"
+    robot_file.write_text(f'[mjcf]\nfile = "{biped}"\n')
+    with pytest.raises(UnknownRobotError, match="imported \\(MJCF\\) robot"):
+        StudyConfig(("random:1",), 1.0, 1, str(robot_file))
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -85,7 +85,13 @@ def base_robot(spec: str) -> Individual:
         UnknownRobotError: anything else, with what is valid.
     """
     if spec in BUILT_IN or spec.endswith(".toml"):
-        return load_robot(spec)
+        design = load_robot(spec)
+        if design.source is None:
+            return design
+        raise UnknownRobotError(
+            f"base robot {spec!r} is an imported (MJCF) robot, which a population study does not "
+            "draw yet; walk its individuals one by one (stepcast walk --robot op3:random:SEED)"
+        )
     raise UnknownRobotError(
         f"unknown base robot {spec!r}; valid: {', '.join(BUILT_IN)} (the project's KidSize "
         "design) or a robot .toml file"
