@@ -317,3 +317,27 @@ def test_a_leg_map_sign_against_the_models_axis_is_refused():
     wrong = ((1, *found.signs[0][1:]), found.signs[1])
     with pytest.raises(RobotFileError, match="left leg's hip_yaw the sign \\+1, but its axis"):
         normalized_spec(source_of(BIPED, LegMap(joints=joints, signs=wrong)))
+
+
+def test_sensors_and_equalities_that_name_a_leg_joint_follow_its_new_name(tmp_path):
+    """The import renames the leg joints; what referred to them by name still does."""
+    text = BIPED.read_text().replace(
+        "</actuator>",
+        '</actuator>\n  <sensor><jointpos name="knee_angle" joint="left_knee"/></sensor>\n'
+        '  <equality><joint joint1="left_hip_yaw" joint2="right_hip_yaw" active="false"/>'
+        "</equality>",
+    )
+    # the made-up biped's joints already carry stepcast's names: rename them in the file
+    text = text.replace('"left_', '"L').replace('"right_', '"R')
+    path = tmp_path / "biped.xml"
+    path.write_text(text)
+    legs = ((f"L{j}" for j in JOINT_NAMES), (f"R{j}" for j in JOINT_NAMES))
+    from stepcast.robot.leg_map import LegMap
+    from stepcast.sim.imported import compile_spec, source_of
+
+    source = source_of(path, LegMap(joints=tuple(tuple(leg) for leg in legs)))
+    model = compile_spec(normalized_spec(source)[0], str(path))
+    sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "knee_angle")
+    knee = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_knee")
+    assert model.sensor_objid[sensor] == knee
+    assert model.eq_obj1id[0] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_hip_yaw")

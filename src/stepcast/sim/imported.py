@@ -278,6 +278,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
         trunk.add_freejoint()
     # servos: the model's own position actuator of each leg joint, else a new one
     actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    joints_renamed: dict[str, str] = {}
     feet = []
     for leg_index, leg in enumerate(LEGS):
         for joint, original, sign in zip(
@@ -286,6 +287,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
             name = joint_name(leg, joint)
             j = spec.joint(original)
             j.name = name
+            joints_renamed[original] = name
             if sign < 0:
                 j.axis = -np.asarray(j.axis)
                 j.ref = -j.ref
@@ -311,6 +313,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
                     forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
                 )
         feet.append(spec.joint(joint_name(leg, "ankle_roll")).parent)
+    _rename_references(spec, joints_renamed)
     soles = [
         _sole_box(spec, foot, (source.legs or LegMap(joints=legs.joints)).sole_geoms[i], path)
         for i, foot in enumerate(feet)
@@ -382,12 +385,20 @@ def _rename_bodies(spec: mujoco.MjSpec, renamed: dict[str, str], path: str) -> N
     for ex in spec.excludes:
         ex.bodyname1 = renamed.get(ex.bodyname1, ex.bodyname1)
         ex.bodyname2 = renamed.get(ex.bodyname2, ex.bodyname2)
+    _rename_references(spec, renamed)
+
+
+def _rename_references(spec: mujoco.MjSpec, renamed: dict[str, str]) -> None:
+    """Point the sensors, equalities and actuators that name a renamed body or joint at its new
+    name (a joint sensor, a joint coupling, a second actuator on a leg joint)."""
     for sensor in spec.sensors:
         sensor.objname = renamed.get(sensor.objname, sensor.objname)
         sensor.refname = renamed.get(sensor.refname, sensor.refname)
     for eq in spec.equalities:
         eq.name1 = renamed.get(eq.name1, eq.name1)
         eq.name2 = renamed.get(eq.name2, eq.name2)
+    for act in spec.actuators:
+        act.target = renamed.get(act.target, act.target)
 
 
 def _is_position_servo(act: mujoco.MjsActuator) -> bool:
