@@ -16,6 +16,7 @@ from stepcast.report.population import (
     run_study,
     study_individual,
 )
+from stepcast.sim.robots import load_robot
 
 ROBOTS = "random:1-3"
 MINUTES = 0.5
@@ -108,14 +109,20 @@ def test_robot_ranges():
         StudyConfig(("random:1",), 1.0, 1, "op4")
 
 
-def test_an_imported_robot_is_no_population_base_yet(tmp_path):
-    from pathlib import Path
+def test_an_op3_population_individual_walks_the_op3s_model_with_its_own_flaws():
+    """``--base op3``: the individuals are the OP3 (its skeleton, model file and gait) with the
+    imperfections of ``random:N``; their kinematic models are the OP3's tree."""
+    from stepcast.report.population import population_individual
+    from stepcast.robot.skeleton import Skeleton
+    from stepcast.sim.robots import op3_available
 
-    biped = Path(__file__).parent / "data" / "biped.xml"
-    robot_file = tmp_path / "biped.toml"
-    robot_file.write_text(f'[mjcf]\nfile = "{biped}"\n')
-    with pytest.raises(UnknownRobotError, match="imported \\(MJCF\\) robot"):
-        StudyConfig(("random:1",), 1.0, 1, str(robot_file))
+    if not op3_available():
+        pytest.skip("the OP3's op3.xml is not found")
+    a = population_individual("random:4", "op3")
+    assert a.name == "op3/random:4" and a.source is not None
+    assert isinstance(a.dimensions, Skeleton)
+    assert a.gait.step_frequency == load_robot("op3").gait.step_frequency
+    assert a.imperfections == load_robot("random:4").imperfections
 
 
 @pytest.mark.parametrize(

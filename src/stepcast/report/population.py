@@ -79,22 +79,17 @@ def parse_robots(text: str) -> tuple[str, ...]:
 
 def base_robot(spec: str) -> Individual:
     """The design the individuals share: a built-in robot (ariane and conny are both the project's
-    KidSize design) or a robot TOML file; its dimensions and gait, not its imperfections.
+    KidSize design), ``op3`` (the ROBOTIS OP3's published model), an MJCF file or a robot TOML
+    file; its dimensions (or skeleton and model file) and gait, not its imperfections.
 
     Raises:
         UnknownRobotError: anything else, with what is valid.
     """
-    if spec in BUILT_IN or spec.endswith(".toml"):
-        design = load_robot(spec)
-        if design.source is None:
-            return design
-        raise UnknownRobotError(
-            f"base robot {spec!r} is an imported (MJCF) robot, which a population study does not "
-            "draw yet; walk its individuals one by one (stepcast walk --robot op3:random:SEED)"
-        )
+    if spec in BUILT_IN or spec.endswith((".toml", ".xml")) or spec == "op3":
+        return load_robot(spec)
     raise UnknownRobotError(
         f"unknown base robot {spec!r}; valid: {', '.join(BUILT_IN)} (the project's KidSize "
-        "design) or a robot .toml file"
+        "design), op3, an MJCF .xml or a robot .toml file"
     )
 
 
@@ -103,7 +98,13 @@ def population_individual(spec: str, base: str) -> Individual:
     drawn = load_robot(spec)
     design = base_robot(base)
     name = spec if base in BUILT_IN else f"{design.name}/{spec}"
-    return dataclasses.replace(drawn, name=name, dimensions=design.dimensions, gait=design.gait)
+    return dataclasses.replace(
+        drawn,
+        name=name,
+        dimensions=design.dimensions,
+        gait=design.gait,
+        source=design.source,  # an imported robot's model file
+    )
 
 
 def imperfection_sizes(imperfections: Imperfections) -> dict[str, float]:
@@ -195,7 +196,9 @@ def _evaluate(
     summary = walk_session(individual, minutes, seed, folder)
     steps = usable_steps(session_steps(folder)).reset_index(drop=True)
     steps["robot"] = individual.name
-    predicted, fold = cross_validated_footsteps(steps, individual.gait, COMBINATIONS)
+    predicted, fold = cross_validated_footsteps(
+        steps, individual.gait, COMBINATIONS, dims=individual.dimensions
+    )
     drifts = drift(steps, predicted, (DRIFT_HORIZON,), allowed=fold)
     _, _, _, p = step_arrays(steps)
     measured = {"paper": p, "footprint": target_values(steps, "footprint")}
@@ -218,7 +221,7 @@ def _evaluate(
             }
         )
     g, leg, _, _ = step_arrays(steps)
-    fitted = TermPredictor(*MODEL_FILE, individual.gait).fit(
+    fitted = TermPredictor(*MODEL_FILE, individual.gait, individual.dimensions).fit(
         g, leg, target_values(steps, MODEL_FILE[1])
     )
     doc = term_model_document(

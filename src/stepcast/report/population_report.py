@@ -18,6 +18,8 @@ from stepcast.predict.base import footstep_errors, unmirror
 from stepcast.predict.models import TermPredictor, target_values
 from stepcast.predict.validation import step_arrays
 from stepcast.report.population import LEARNED, StudyFolder, population_individual
+from stepcast.robot.dimensions import NOMINAL
+from stepcast.robot.kinematics import BodyPlan
 
 #: Individuals used for transfer (each one's model applied to each other) and the learning curve.
 SUBSET = 20
@@ -35,7 +37,9 @@ def analyse(folder: StudyFolder) -> dict[str, object]:
     ok = table[table["error"].isna()]
     failed = table[table["error"].notna()]
     specs = list(dict.fromkeys(ok["individual"]))
-    gait = population_individual(specs[0], folder.config.base).gait if specs else GaitConfig()
+    design = population_individual(specs[0], folder.config.base) if specs else None
+    gait = design.gait if design is not None else GaitConfig()
+    dims = design.dimensions if design is not None else NOMINAL  # the kinematic models' body
     steps = {s: folder.steps(s) for s in specs}
     return {
         "individuals": len(folder.config.robots),
@@ -48,9 +52,9 @@ def analyse(folder: StudyFolder) -> dict[str, object]:
         "distributions": distributions(ok),
         "wins": wins(ok),
         "gain_by_size": gain_by_size(ok),
-        "transfer": transfer(steps, gait, specs[:SUBSET]),
-        "pooled": pooled(steps, gait),
-        "learning_curve": learning_curve(steps, gait, specs[:LEARNING_SUBSET]),
+        "transfer": transfer(steps, gait, specs[:SUBSET], dims),
+        "pooled": pooled(steps, gait, dims),
+        "learning_curve": learning_curve(steps, gait, specs[:LEARNING_SUBSET], dims),
     }
 
 
@@ -132,12 +136,16 @@ def gain_by_size(ok: pd.DataFrame) -> dict[str, object]:
 
 
 def _fit(
-    steps: pd.DataFrame, gait: GaitConfig, model: str = "hybrid", y: np.ndarray | None = None
+    steps: pd.DataFrame,
+    gait: GaitConfig,
+    model: str = "hybrid",
+    y: np.ndarray | None = None,
+    dims: BodyPlan = NOMINAL,
 ) -> TermPredictor:
     """``model`` fitted on ``steps``; ``y``: their targets, where the steps are a sample of a
     table (a footprint target needs the step before it, which a sample may lack)."""
     g, leg, _, _ = step_arrays(steps)
-    return TermPredictor(model, TARGET, gait).fit(
+    return TermPredictor(model, TARGET, gait, dims).fit(
         g, leg, target_values(steps, TARGET) if y is None else y
     )
 
@@ -159,14 +167,14 @@ def _halves(steps: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def transfer(
-    steps: dict[str, pd.DataFrame], gait: GaitConfig, subset: list[str]
+    steps: dict[str, pd.DataFrame], gait: GaitConfig, subset: list[str], dims: BodyPlan = NOMINAL
 ) -> dict[str, float]:
     """Each subset individual's model (fitted on its first three quarters) on every other
     individual's last quarter, against that individual's own model and the kinematic model."""
     if len(subset) < 2:
         return {}
-    kinematic = TermPredictor("kinematic", TARGET, gait)
-    models = {s: _fit(_halves(steps[s])[0], gait) for s in subset}
+    kinematic = TermPredictor("kinematic", TARGET, gait, dims)
+    models = {s: _fit(_halves(steps[s])[0], gait, dims=dims) for s in subset}
     tests = {s: _halves(steps[s])[1] for s in subset}
     own = [_error_cm(models[s], tests[s]) for s in subset]
     other = [_error_cm(models[a], tests[b]) for a in subset for b in subset if a != b]
@@ -183,7 +191,9 @@ def transfer(
     }
 
 
-def pooled(steps: dict[str, pd.DataFrame], gait: GaitConfig) -> dict[str, float]:
+def pooled(
+    steps: dict[str, pd.DataFrame], gait: GaitConfig, dims: BodyPlan = NOMINAL
+) -> dict[str, float]:
     """A model pooled over the population (fitted on the other groups' individuals, their first
     three quarters) on each individual's last quarter, against the individual's own model."""
     specs = list(steps)
@@ -192,15 +202,15 @@ def pooled(steps: dict[str, pd.DataFrame], gait: GaitConfig) -> dict[str, float]
     group = {s: i % POOL_GROUPS for i, s in enumerate(specs)}
     halves = {s: _halves(steps[s]) for s in specs}
     own, pool, kin, calibrated = [], [], [], []
-    kinematic = TermPredictor("kinematic", TARGET, gait)
+    kinematic = TermPredictor("kinematic", TARGET, gait, dims)
     for k in range(POOL_GROUPS):
         train = pd.concat([halves[s][0] for s in specs if group[s] != k], ignore_index=True)
-        model = _fit(train, gait)
+        model = _fit(train, gait, dims=dims)
         for s in (s for s in specs if group[s] == k):
             test = halves[s][1]
             pool.append(_error_cm(model, test))
-            own.append(_error_cm(_fit(halves[s][0], gait), test))
-            calibrated.append(_error_cm(_fit(halves[s][0], gait, "calibrated"), test))
+            own.append(_error_cm(_fit(halves[s][0], gait, dims=dims), test))
+            calibrated.append(_error_cm(_fit(halves[s][0], gait, "calibrated", dims=dims), test))
             kin.append(_error_cm(kinematic, test))
     own_a, pool_a = np.array(own), np.array(pool)
     return {
@@ -230,7 +240,7 @@ class _Offset:
 
 
 def learning_curve(
-    steps: dict[str, pd.DataFrame], gait: GaitConfig, subset: list[str]
+    steps: dict[str, pd.DataFrame], gait: GaitConfig, subset: list[str], dims: BodyPlan = NOMINAL
 ) -> dict[str, object]:
     """Per number of steps n recorded on a new individual (n drawn from its first three quarters,
     as the paper's learning curve draws them; the mean of ``LEARNING_DRAWS`` draws): the error on its last quarter of a model fitted
@@ -240,9 +250,13 @@ def learning_curve(
 
     if len(subset) < 2:
         return {}
-    kinematic = TermPredictor("kinematic", TARGET, gait)
+    kinematic = TermPredictor("kinematic", TARGET, gait, dims)
     population = {  # fitted without the individual
-        s: _fit(pd.concat([_halves(steps[o])[0] for o in steps if o != s], ignore_index=True), gait)
+        s: _fit(
+            pd.concat([_halves(steps[o])[0] for o in steps if o != s], ignore_index=True),
+            gait,
+            dims=dims,
+        )
         for s in subset
     }
     curve = []
@@ -259,8 +273,8 @@ def learning_curve(
                 pick = np.sort(rng.choice(len(train), size=n, replace=False))
                 first, y = train.iloc[pick], y_train[pick]
                 for key, make in (
-                    ("scratch", lambda f=first, y=y: _fit(f, gait, y=y)),
-                    ("calibrated", lambda f=first, y=y: _fit(f, gait, "calibrated", y)),
+                    ("scratch", lambda f=first, y=y: _fit(f, gait, y=y, dims=dims)),
+                    ("calibrated", lambda f=first, y=y: _fit(f, gait, "calibrated", y, dims)),
                     ("adapted", lambda f=first, y=y, s=s: _Offset(population[s], f, y)),
                 ):
                     try:
