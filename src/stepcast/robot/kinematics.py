@@ -19,7 +19,6 @@ from stepcast.robot.skeleton import (
     Skeleton,
     chain_forward_kinematics,
     is_skeleton,
-    skeleton_feet_kinematics,
 )
 
 #: What the stages know of a robot's body: stepcast's own dimensions or an imported skeleton.
@@ -74,8 +73,6 @@ def feet_forward_kinematics(
     Returns:
         ``(p_trunk_sole, R_trunk_sole)``: shapes (..., 2, 3) and (..., 2, 3, 3).
     """
-    if isinstance(dims, Skeleton):
-        return skeleton_feet_kinematics(joints, dims)
     q = np.asarray(joints, dtype=np.float64)
     poses = [leg_forward_kinematics(q[..., leg, :], leg, dims) for leg in range(2)]
     return np.stack([p for p, _ in poses], axis=-2), np.stack([r for _, r in poses], axis=-3)

@@ -178,12 +178,3 @@ def chain_forward_kinematics(
         p = anchor - np.einsum("...ij,j->...i", R, chain.joint_pos[j])
     p_sole = p + np.einsum("...ij,j->...i", R, chain.sole_pos)
     return p_sole, R @ quat_matrix(chain.sole_quat)
-
-
-def skeleton_feet_kinematics(
-    joints: ArrayLike, skeleton: Skeleton
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Sole poses of both legs, shapes (..., 2, 3) and (..., 2, 3, 3); ``joints`` (..., 2, 6)."""
-    q = np.asarray(joints, dtype=np.float64)
-    poses = [chain_forward_kinematics(q[..., leg, :], skeleton.legs[leg]) for leg in range(2)]
-    return np.stack([p for p, _ in poses], axis=-2), np.stack([r for _, r in poses], axis=-3)
