@@ -19,11 +19,11 @@ names), so the session, the walker, the capture and the renderer run it unchange
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import logging
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -109,12 +109,14 @@ def compile_spec(spec: mujoco.MjSpec, path: str) -> mujoco.MjModel:
 
 @dataclass(frozen=True)
 class _Legs:
-    """The leg map resolved against one model: names, signs, trunk, head, sole boxes."""
+    """The leg map resolved against one model: names, signs, trunk, head, and (once
+    ``normalized_spec`` has measured them) the soles' length and width [m]."""
 
     joints: tuple[tuple[str, ...], tuple[str, ...]]
     signs: tuple[tuple[int, ...], tuple[int, ...]]
     trunk: str
     head: str | None
+    foot_size: tuple[float, float] = (0.0, 0.0)
 
 
 def _joint_names(model: mujoco.MjModel) -> list[str]:
@@ -315,7 +317,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
         feet.append(spec.joint(joint_name(leg, "ankle_roll")).parent)
     _rename_references(spec, joints_renamed)
     soles = [
-        _sole_box(spec, foot, (source.legs or LegMap(joints=legs.joints)).sole_geoms[i], path)
+        _sole_box(spec, foot, source.legs.sole_geoms[i] if source.legs else (), path)
         for i, foot in enumerate(feet)
     ]
     head = spec.body(legs.head) if legs.head else None
@@ -365,7 +367,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
             )
     if dropped:
         _add_visuals(spec, trunk, head)
-    return spec, legs
+    return spec, dataclasses.replace(legs, foot_size=soles[0][1:3])
 
 
 def _rename_bodies(spec: mujoco.MjSpec, renamed: dict[str, str], path: str) -> None:
@@ -562,7 +564,7 @@ def check_source(source: MjcfSource) -> None:
 
 def skeleton_of(source: MjcfSource) -> Skeleton:
     """The nominal model's kinematic tree (``robot.skeleton``), read from the compiled model."""
-    spec, _ = normalized_spec(source)
+    spec, legs = normalized_spec(source)
     model = compile_spec(spec, source.path)
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
@@ -574,7 +576,7 @@ def skeleton_of(source: MjcfSource) -> Skeleton:
         previous = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "trunk")
         body_pos, body_quat = [], []
         for b in bodies:
-            pos, quat = _relative_frame(model, data, previous, b)
+            pos, quat = _relative_frame(model, previous, b)
             body_pos.append(pos)
             body_quat.append(quat)
             previous = b
@@ -597,21 +599,20 @@ def skeleton_of(source: MjcfSource) -> Skeleton:
         reach = float(np.linalg.norm(data.site_xpos[sole] - anchors[2]))
         lengths.append((thigh, shank, reach))
     head = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "head")
-    zone = mujoco.mj_name2id(model, obj.mjOBJ_SITE, "left_sole_zone")
     thigh, shank, reach = np.mean(lengths, axis=0)
     return Skeleton(
         legs=(chains[0], chains[1]),
         thigh_length=float(thigh),
         shank_length=float(shank),
         leg_length=float(reach),
-        foot_length=float(2 * (model.site_size[zone][0] - 0.01)),
-        foot_width=float(2 * (model.site_size[zone][1] - 0.01)),
+        foot_length=legs.foot_size[0],
+        foot_width=legs.foot_size[1],
         servo_speed=source.servo_speed,
         head_center=tuple(model.body_ipos[head]) if head >= 0 else tuple(HEADLESS_CENTER),
     )
 
 
-def _relative_frame(model: mujoco.MjModel, data: mujoco.MjData, a: int, b: int):
+def _relative_frame(model: mujoco.MjModel, a: int, b: int):
     """Body ``b``'s frame in body ``a``'s, composed through the bodies between them (whose
     joints, if any, are at their zero)."""
     path = []
@@ -637,8 +638,3 @@ def source_of(path: Path, legs: LegMap | None = None, **servo: float) -> MjcfSou
     if not path.is_file():
         raise RobotFileError(f"MJCF file {str(path)!r} does not exist")
     return MjcfSource(path=str(path), sha256=file_sha256(path), legs=legs, **servo)
-
-
-def environment_path(name: str) -> Path | None:
-    value = os.environ.get(name)
-    return Path(value) if value else None
