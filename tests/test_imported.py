@@ -341,3 +341,43 @@ def test_sensors_and_equalities_that_name_a_leg_joint_follow_its_new_name(tmp_pa
     knee = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_knee")
     assert model.sensor_objid[sensor] == knee
     assert model.eq_obj1id[0] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_hip_yaw")
+
+
+_LEFT = [f'"{joint_name("left", j)}"' for j in JOINT_NAMES]
+_RIGHT = [f'"{joint_name("right", j)}"' for j in JOINT_NAMES]
+
+
+@pytest.mark.parametrize(
+    "mjcf, message",
+    [
+        ("file = 5", r"\[mjcf\] needs file"),
+        (
+            'file = "{biped}"\nservo_speed = "fast"',
+            r"servo_speed = 'fast'; valid: a positive number",
+        ),
+        ('file = "{biped}"\nservo_gain = -3', r"servo_gain = -3; valid: a positive number"),
+        (
+            'file = "{biped}"\n[mjcf.legs.left]\njoints = 5\n[mjcf.legs.right]\njoints = [{right}]',
+            r"\[mjcf.legs.left\] joints = 5; valid: a list of names",
+        ),
+        (
+            'file = "{biped}"\n[mjcf.legs.left]\njoints = [{left}]\nsign = [1]\n'
+            "[mjcf.legs.right]\njoints = [{right}]",
+            r"\[mjcf.legs.left\]: unknown key\(s\) sign; valid: joints, signs, sole_geoms",
+        ),
+        (
+            'file = "{biped}"\n[mjcf.legs]\ntrunk = 3\n[mjcf.legs.left]\njoints = [{left}]\n'
+            "[mjcf.legs.right]\njoints = [{right}]",
+            r"trunk = 3; valid: a body's name",
+        ),
+    ],
+)
+def test_bad_values_in_a_robot_files_mjcf_table_are_one_line(tmp_path, capsys, mjcf, message):
+    text = mjcf.format(biped=BIPED, left=", ".join(_LEFT), right=", ".join(_RIGHT))
+    robot = _write(tmp_path, "robot.toml", f"[mjcf]\n{text}\n")
+    out = tmp_path / "out"
+    code = main(["walk", "--robot", str(robot), "--minutes", "0.1", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and not out.exists()
+    assert len([line for line in err if "error:" in line]) == 1, err
+    assert __import__("re").search(message, err[-1]), err

@@ -19,6 +19,7 @@ In a robot TOML file (``docs/robot-file.md``)::
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,9 +119,16 @@ def read_leg_map(table: object, where: str) -> LegMap | None:
             raise InvalidConfigError(
                 f"{where}: [mjcf.legs.{leg}] needs joints = [6 names: {', '.join(JOINT_NAMES)}]"
             )
-        joints.append(tuple(entry["joints"]))
-        signs.append(tuple(entry["signs"]) if "signs" in entry else None)
-        soles.append(tuple(entry.get("sole_geoms", ())))
+        inside = f"{where}: [mjcf.legs.{leg}]"
+        check_keys(entry, {"joints", "signs", "sole_geoms"}, inside)
+        joints.append(_listed(entry["joints"], f"{inside} joints", str))
+        signs.append(_listed(entry["signs"], f"{inside} signs", int) if "signs" in entry else None)
+        soles.append(_listed(entry.get("sole_geoms", []), f"{inside} sole_geoms", str))
+    for key in ("trunk", "head"):
+        if key in table and not (isinstance(table[key], str) and table[key]):
+            raise InvalidConfigError(
+                f"{where}: [mjcf.legs] {key} = {table[key]!r}; valid: a body's name"
+            )
     return LegMap(
         joints=(joints[0], joints[1]),
         signs=None if None in signs else (signs[0], signs[1]),  # type: ignore[arg-type]
@@ -128,6 +136,16 @@ def read_leg_map(table: object, where: str) -> LegMap | None:
         head=table.get("head"),
         sole_geoms=(soles[0], soles[1]),
     )
+
+
+def _listed(value: object, what: str, kind: type) -> tuple:
+    """``value`` as a tuple, if it is a list of ``kind`` (names, or signs)."""
+    if not isinstance(value, list) or not all(
+        isinstance(v, kind) and not isinstance(v, bool) for v in value
+    ):
+        valid = "a list of names" if kind is str else "a list of 1 and -1"
+        raise InvalidConfigError(f"{what} = {value!r}; valid: {valid}")
+    return tuple(value)
 
 
 @dataclass(frozen=True)
@@ -140,6 +158,18 @@ class MjcfSource:
     servo_speed: float = 4.8  # servo no-load speed [rad/s] (the XM430-W350's 46 rpm)
     servo_gain: float = 21.1  # kp of a position servo stepcast adds where a joint has none
     servo_torque: float = 5.0  # its torque limit [N m]
+
+    def __post_init__(self) -> None:
+        for name in ("servo_speed", "servo_gain", "servo_torque"):
+            value = getattr(self, name)
+            if not (
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value > 0
+            ):
+                raise InvalidConfigError(f"[mjcf] {name} = {value!r}; valid: a positive number")
+            object.__setattr__(self, name, float(value))
 
     def to_dict(self) -> dict[str, object]:
         return {

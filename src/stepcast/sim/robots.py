@@ -91,14 +91,8 @@ def load_robot(spec: str) -> Individual:
     if spec == "op3" or spec.startswith("op3:"):
         return _op3(spec)
     path = Path(spec)
-    if path.suffix.lower() == ".xml":
-        source = source_of(path)
-        return Individual(
-            name=path.stem,
-            dimensions=_skeleton(source),
-            gait=GaitConfig(thigh_shank_ratio=_ratio(_skeleton(source))),
-            source=source,
-        )
+    if path.suffix.lower() == ".xml":  # a robot file of the model alone
+        return robot_from_file(path, {"mjcf": {"file": str(path.resolve())}})
     if path.suffix == ".toml" and path.is_file():
         data = read_robot_toml(path)
         if "mjcf" in data:
@@ -135,14 +129,12 @@ def robot_from_file(path: Path, data: dict) -> Individual:
     where = f"robot file {str(path)!r}"
     check_keys(data, {"name", "mjcf", "imperfections", "gait"}, where, RobotFileError)
     table = data["mjcf"]
-    if not isinstance(table, dict) or "file" not in table:
+    if not isinstance(table, dict) or not isinstance(table.get("file"), str) or not table["file"]:
         raise RobotFileError(f'{where}: [mjcf] needs file = "path/to/model.xml"')
     check_keys(table, _MJCF_KEYS, f"{where}: [mjcf]", RobotFileError)
     try:
         legs = read_leg_map(table.get("legs"), where)
-        servo = {
-            k: float(table[k]) for k in ("servo_speed", "servo_gain", "servo_torque") if k in table
-        }
+        servo = {k: table[k] for k in ("servo_speed", "servo_gain", "servo_torque") if k in table}
         model_path = Path(table["file"])
         if not model_path.is_absolute():
             model_path = Path(path).parent / model_path
