@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -210,40 +211,23 @@ def _segments(lines: list[str]) -> list[tuple[str, list[str]]]:
 def _merge_tables(lines: list[str], other: list[str], label: str) -> list[str]:
     """``lines`` with, after each table, the rows of the table in ``other`` with the same
     header (in order), each marked with ``label``."""
-    extra = _tables(other)
+    extra = [run for is_table, run in _runs(other) if is_table]
     merged: list[str] = []
-    i = 0
-    while i < len(lines):
-        if not lines[i].startswith("|"):
-            merged.append(lines[i])
-            i += 1
-            continue
-        j = i
-        while j < len(lines) and lines[j].startswith("|"):
-            j += 1
-        merged += lines[i:j]
-        for k, (header, rows) in enumerate(extra):
-            if header == lines[i]:
-                merged += [f"| {label} {row[1:].lstrip()}" for row in rows]
-                del extra[k]
-                break
-        i = j
+    for is_table, run in _runs(lines):
+        merged += run
+        match = next((t for t in extra if t[0] == run[0]), None) if is_table else None
+        if match is not None:
+            merged += [f"| {label} {row[1:].lstrip()}" for row in match[2:]]  # past the header
+            extra.remove(match)
     return merged
 
 
-def _tables(lines: list[str]) -> list[tuple[str, list[str]]]:
-    """(header, body rows) of each Markdown table in ``lines``."""
-    tables, i = [], 0
-    while i < len(lines):
-        if lines[i].startswith("|"):
-            j = i
-            while j < len(lines) and lines[j].startswith("|"):
-                j += 1
-            tables.append((lines[i], lines[i + 2 : j]))
-            i = j
-        else:
-            i += 1
-    return tables
+def _runs(lines: list[str]) -> list[tuple[bool, list[str]]]:
+    """``lines`` cut into runs of table rows and of other lines: (is a table, its lines)."""
+    return [
+        (is_table, list(run))
+        for is_table, run in itertools.groupby(lines, key=lambda line: line.startswith("|"))
+    ]
 
 
 def markdown_to_html(markdown: str) -> str:
