@@ -462,6 +462,11 @@ def run_imported(
     from stepcast.report.planning import evaluate_planning, summarise_planning
 
     individuals = {r: load_robot(r) for r in robots}
+    bodies = {ind.dimensions for ind in individuals.values()}
+    if len(bodies) != 1:
+        raise InvalidConfigError(
+            f"imported robots {', '.join(robots)}: the group needs one nominal body (one model file)"
+        )
     gaits = {r: ind.gait for r, ind in individuals.items()}
     all_steps, detection = extracted or extract_sessions(directories, config.workers)
     write_table(all_steps, out / "steps-imported.parquet")
@@ -477,11 +482,6 @@ def run_imported(
             "learned": fitted.predictor,
             "kinematic": KinematicPredictor(individual.gait, individual.dimensions),
         }
-    bodies = {ind.dimensions for ind in individuals.values()}
-    if len(bodies) != 1:
-        raise InvalidConfigError(
-            f"imported robots {', '.join(robots)}: the group needs one nominal body (one model file)"
-        )
     experiments = run_experiments(
         steps, gaits, group, np.random.default_rng([config.seed, 2]), bodies.pop()
     )
@@ -496,16 +496,23 @@ def run_imported(
     )
     planning = Planning(summarise_planning(rows), rows)
     write_table(pd.DataFrame(rows), out / "planning-imported.parquet")
-    counts = {robot: int((steps["robot"] == robot).sum()) for robot in robots}
     metrics = {
         "robots": list(robots),
-        "steps": {"detected": len(all_steps), "usable": len(steps), "per_robot": counts},
+        "steps": step_counts(all_steps, steps, robots),
         "detection": detection,
         "walked": {d.name: _walked(d) for d in directories},
         **experiments.metrics(),
         "planning": {"summary": planning.summary},
     }
     return Imported(metrics, steps, gaits, experiments, planning)
+
+
+def step_counts(
+    detected: pd.DataFrame, usable: pd.DataFrame, robots: tuple[str, ...]
+) -> dict[str, object]:
+    """``metrics["steps"]``: steps detected, usable, and usable per robot."""
+    per_robot = {robot: int((usable["robot"] == robot).sum()) for robot in robots}
+    return {"detected": len(detected), "usable": len(usable), "per_robot": per_robot}
 
 
 def _jsonable(value: object) -> object:
@@ -590,7 +597,6 @@ def reproduce(
             )
             feedback.metrics["detection"] = detection_fb
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
-        counts = {robot: int((steps["robot"] == robot).sum()) for robot in config.robots}
         metrics = _jsonable(
             {
                 "format": METRICS_FORMAT,
@@ -601,7 +607,7 @@ def reproduce(
                     if k != "workers" and k not in _FEEDBACK_CONFIG
                 },
                 "stepcast": __version__,
-                "steps": {"detected": len(all_steps), "usable": len(steps), "per_robot": counts},
+                "steps": step_counts(all_steps, steps, config.robots),
                 "detection": detection,
                 **experiments.metrics(),
                 "planning": {"summary": planning.summary},
