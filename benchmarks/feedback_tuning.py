@@ -30,7 +30,12 @@ from stability import session
 
 from stepcast.gait.control import TUNED_FEEDBACK
 
-FIXED = ("feedback_reference_time", "feedback_phase_bins")
+FIXED = (
+    "feedback_reference_time",
+    "feedback_phase_bins",
+    "feedback_inward_share",
+    "feedback_command_l1_limit",
+)
 NON_NEGATIVE = ("feedback_deadband", "feedback_roll_rate_time", "feedback_pitch_rate_time")
 
 

@@ -10,8 +10,10 @@ import pytest
 from stepcast.errors import InvalidConfigError
 from stepcast.gait.control import (
     FEEDBACK_FIELDS,
+    NO_COMMAND_ENVELOPE,
     TUNED_FEEDBACK,
     GaitConfig,
+    command_envelope,
     joint_targets,
     leg_poses,
 )
@@ -28,7 +30,7 @@ from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS, pair_with_gait_log
 from stepcast.robot.individuals import ariane
 from stepcast.sim.imu import Imu, trunk_roll_pitch
 from stepcast.sim.session import gait_log_table
-from stepcast.sim.simulator import SimulationConfig, simulate_session
+from stepcast.sim.simulator import SimulationConfig, gait_schedule, simulate_session
 from stepcast.sim.walker import Walker
 
 SIM = SimulationConfig()
@@ -95,6 +97,43 @@ def test_the_feedback_law_closed_form():
     assert fb.terms[8] == pytest.approx(placed[1] - 0.1 * fb.terms[9] / 0.4, abs=1e-15)
     fb.reset()
     assert fb.readings == [0] and not any(fb.terms)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.5, 1.0])
+def test_a_roll_placement_inward_is_scaled_by_the_inward_share(share):
+    """At phase 0.6 the right leg swings; its outward roll is negative (``cpg.OUTWARD_SIGN``). A
+    trunk rolling right (+) places it outward whatever the share, one rolling left inward, by the
+    share of the law's placement."""
+    law = {**LAW, "feedback_roll_rate_time": 0.0, "feedback_deadband": 0.0}
+    placed = {}
+    for roll in (0.05, -0.05):
+        fb = AttitudeFeedback({**law, "feedback_inward_share": share}, 0.01)
+        fb.update(0.0, 0.0, 0.0, 0.0, 0.6)
+        fb.update(roll, 0.0, 0.0, 0.0, 0.6)
+        placed[roll] = fb.terms[5]
+    beta = 0.01 / PLACEMENT_TIME
+    u = 0.05 / 2  # half: the reference is the mean of the two readings
+    assert placed[0.05] == pytest.approx(beta * -0.2 * u, abs=1e-15)  # outward: the law's
+    assert placed[0.05] < 0.0
+    assert placed[-0.05] == pytest.approx(share * beta * 0.2 * u, abs=1e-15)
+
+
+def test_the_command_envelope_scales_combined_commands_down_to_its_l1_limit(rng):
+    g = rng.uniform(-1.0, 1.0, (500, 3))
+    out = command_envelope(g, 1.5)
+    l1 = np.abs(g).sum(axis=1)
+    np.testing.assert_array_equal(out[l1 <= 1.5], g[l1 <= 1.5])
+    np.testing.assert_allclose(np.abs(out[l1 > 1.5]).sum(axis=1), 1.5, rtol=1e-12)
+    scale = out[l1 > 1.5] / g[l1 > 1.5]  # the direction is kept: one scale per command
+    np.testing.assert_allclose(scale, scale[:, :1].repeat(3, axis=1), rtol=1e-12)
+    assert command_envelope(g, NO_COMMAND_ENVELOPE) is g  # the open loop's: none
+    assert GaitConfig().feedback_command_l1_limit == NO_COMMAND_ENVELOPE
+    # the gait walks the enveloped command, and the session logs that one, not the one asked for
+    gait = GaitConfig().with_feedback()
+    wanted = np.tile([1.0, -0.8, 0.9], (300, 1))
+    command, _, _ = gait_schedule(wanted, gait, SIM)
+    assert np.abs(command).sum(axis=1).max() == pytest.approx(1.5, rel=1e-12)
+    np.testing.assert_allclose(command[-1], np.array([1.0, -0.8, 0.9]) * 1.5 / 2.7, rtol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -41,7 +41,8 @@ FEEDBACK_GAINS: tuple[str, ...] = (
     "feedback_hip_pitch",
     "feedback_ankle_pitch",
 )
-#: Every field of the feedback (``gait.feedback``).
+#: Every field of the feedback (``gait.feedback``), and the command envelope the feedback gait
+#: walks with (``feedback_command_l1_limit``).
 FEEDBACK_FIELDS: tuple[str, ...] = (
     *FEEDBACK_GAINS,
     "feedback_roll_rate_time",
@@ -49,9 +50,14 @@ FEEDBACK_FIELDS: tuple[str, ...] = (
     "feedback_deadband",
     "feedback_reference_time",
     "feedback_phase_bins",
+    "feedback_inward_share",
+    "feedback_command_l1_limit",
 )
+#: ``feedback_command_l1_limit`` at this value or above: no envelope (|g|_1 <= 3 always).
+NO_COMMAND_ENVELOPE = 3.0
 #: The feedback stepcast ships (``GaitConfig.with_feedback``), tuned by measurement on the tuning
-#: seeds 101-104 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``).
+#: seeds 101-108 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``); the inward share and the
+#: command envelope were chosen later on seeds 101-112 (5-minute sessions, both robots).
 TUNED_FEEDBACK: dict[str, float] = {
     "feedback_step_roll": -0.3019,
     "feedback_step_pitch": -0.0204,
@@ -65,6 +71,8 @@ TUNED_FEEDBACK: dict[str, float] = {
     "feedback_reference_time": 2.0,
     "feedback_phase_bins": 8.0,
     "feedback_timing": 1.1513,
+    "feedback_inward_share": 0.0,
+    "feedback_command_l1_limit": 1.5,
 }
 
 
@@ -135,6 +143,12 @@ class GaitConfig:
     feedback_timing: float = 0.0
     #: the reference per this many bins of the gait cycle (1: one for the whole cycle) [1]
     feedback_phase_bins: float = 1.0
+    #: the share of the swinging foot's placement kept when it would put the foot inward, toward
+    #: the other leg (1: placed either way; 0: outward only, never across the other foot) [1]
+    feedback_inward_share: float = 1.0
+    #: the command envelope: a target command with a larger |g|_1 is scaled down to it before
+    #: the rate limit (3 or more: none, the open loop's) [1]
+    feedback_command_l1_limit: float = NO_COMMAND_ENVELOPE
 
     def __post_init__(self) -> None:
         limits = {
@@ -163,6 +177,8 @@ class GaitConfig:
             "feedback_reference_time": (0.1, 60.0),
             "feedback_phase_bins": (1.0, 64.0),
             "feedback_timing": (-20.0, 20.0),
+            "feedback_inward_share": (0.0, 1.0),
+            "feedback_command_l1_limit": (0.1, NO_COMMAND_ENVELOPE),
         }
         for name, (low, high) in limits.items():
             value = getattr(self, name)
@@ -387,6 +403,25 @@ def exchange_leg_poses(
     # Each leg's own phase at the exchange: the landing leg's is pi (wrapped to -pi), the other's 0.
     phase = np.where(is_left, [-np.pi, 0.0], [0.0, -np.pi])
     return _leg_poses_from_waves(g, ps, pw, phase, config)
+
+
+def command_envelope(g_target: NDArray[np.float64], limit: float) -> NDArray[np.float64]:
+    """``g_target`` (n, 3) with every command whose |g|_1 exceeds ``limit`` scaled down to it
+    (its direction kept); at ``NO_COMMAND_ENVELOPE`` or above, ``g_target`` itself.
+
+    The feedback gait's envelope (``GaitConfig.feedback_command_l1_limit``): walk engines bound
+    the combined command, since several large components at once are what topples a KidSize
+    robot (``docs/gait.md``).
+    """
+    if limit >= NO_COMMAND_ENVELOPE:
+        return g_target
+    l1 = np.abs(g_target).sum(axis=-1)
+    over = l1 > limit
+    if not over.any():
+        return g_target
+    out = np.array(g_target, dtype=np.float64)
+    out[over] *= (limit / l1[over])[:, None]
+    return out
 
 
 def limit_rate(

@@ -13,7 +13,9 @@ Per axis:
                                                 are not corrected
     u  = e + rate_time * (rate - usual rate)    rate from the gyro [rad/s], rate_time in [s]
     swing leg angle   -> step_gain * u          foot placement: the swinging foot is put toward
-                                                the fall, and held where it landed for its stance
+                                                the fall, and held where it landed for its stance;
+                                                in roll, a placement inward (toward the other
+                                                foot) is scaled by ``feedback_inward_share``
     support leg angle += hip_gain * u           moves the hip over the stance foot (a sway)
     foot angles       += ankle_gain * u         both soles: pushes the stance foot against the
                                                 tilt, and lands the swing foot flatter
@@ -38,6 +40,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from stepcast.gait.cpg import OUTWARD_SIGN
 from stepcast.geometry import TAU
 
 #: What one tick's feedback reports, in this order: the sensor's readings [rad, rad/s] and the
@@ -61,6 +64,7 @@ PLACEMENT_TIME = 0.03
 #: The most that timing feedback speeds up or slows down the phase, relative [1].
 MAX_SPEEDUP = 0.5
 
+_OUTWARD = tuple(float(sign) for sign in OUTWARD_SIGN)  # per leg: the sign of an outward roll
 # joint columns of one leg (leg_interface.JOINT_NAMES): hip roll, hip pitch, ankle pitch, ankle roll
 _HIP_ROLL, _HIP_PITCH, _ANKLE_PITCH, _ANKLE_ROLL = 1, 2, 4, 5
 
@@ -84,6 +88,7 @@ class AttitudeFeedback:
     def __init__(self, gains: dict[str, float], dt: float) -> None:
         self.step_roll = gains["feedback_step_roll"]
         self.step_pitch = gains["feedback_step_pitch"]
+        self.inward_share = gains["feedback_inward_share"]
         self.beta = min(1.0, dt / PLACEMENT_TIME)
         self.hip_roll = gains["feedback_hip_roll"]
         self.ankle_roll = gains["feedback_ankle_roll"]
@@ -140,7 +145,10 @@ class AttitudeFeedback:
         for leg, swings in ((0, not right_swings), (1, right_swings)):
             placed = self.placement[leg]
             if swings:
-                placed[0] += self.beta * (self.step_roll * u_roll - placed[0])
+                want = self.step_roll * u_roll
+                if want * _OUTWARD[leg] < 0.0:  # inward, toward the other foot
+                    want *= self.inward_share
+                placed[0] += self.beta * (want - placed[0])
                 placed[1] += self.beta * (self.step_pitch * u_pitch - placed[1])
                 t[4 + leg], t[7 + leg] = placed
             else:

@@ -28,8 +28,11 @@ FEEDBACK_COMMAND_LIMIT = 1.3
 
 
 def limit_for(gait: GaitConfig) -> float:
-    """The largest |g|_1 the planners command to a robot with this gait."""
-    return FEEDBACK_COMMAND_LIMIT if gait.feedback else COMMAND_LIMIT
+    """The largest |g|_1 the planners command to a robot with this gait: never beyond its command
+    envelope (``GaitConfig.feedback_command_l1_limit``), which would walk another command than
+    the one planned."""
+    limit = FEEDBACK_COMMAND_LIMIT if gait.feedback else COMMAND_LIMIT
+    return min(limit, gait.feedback_command_l1_limit)
 
 
 GRID = np.linspace(-1.0, 1.0, 41)  # command grid, spacing 0.05

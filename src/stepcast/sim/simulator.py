@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from stepcast.errors import InvalidConfigError, PhysicsError
 from stepcast.gait.control import (
     GaitConfig,
+    command_envelope,
     halt_pose,
     joint_targets,
     joint_targets_one,
@@ -184,6 +185,9 @@ def gait_schedule(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The gait side of ``n`` consecutive ticks: rate-limited commands, phases, joint targets.
 
+    A feedback gait's command envelope (``GaitConfig.feedback_command_l1_limit``) scales the
+    wanted commands down first; the rate limit then smooths them.
+
     The CPG halts (phase held at 0, activity 0: the halt pose, command 0) for the first ``settle``
     ticks, then walks: its phase advances by pi f dt per tick from the right swing on, while its
     activity ramps from 0 to 1 over ``sim.start_time``.
@@ -200,6 +204,7 @@ def gait_schedule(
     n = len(command_target)
     wanted = np.array(command_target, dtype=np.float64)
     wanted[:settle] = 0.0
+    wanted = command_envelope(wanted, gait.feedback_command_l1_limit)
     command = limit_rate(wanted, sim.gait_dt, gait.command_rate_limit, g_start)
     ticks = np.maximum(walked + np.arange(1, n + 1) - settle, 0)
     phase = wrap_angle(math.pi * gait.step_frequency * sim.gait_dt * ticks)
