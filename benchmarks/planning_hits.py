@@ -2,7 +2,7 @@
 
     python benchmarks/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
                                        [--models results/models] [--set NAME=VALUE ...]
-                                       [--feedback] [--command-limit 0.6]
+                                       [--feedback [--gains JSON]] [--command-limit 0.6]
 
 The learned model is the one `stepcast reproduce` fitted for the planner
 (``results/models/<robot>-footprint.json``, the footprint target the planner needs); the
@@ -13,13 +13,17 @@ Seed 1 is the report's; seed 11 chose the planner's tolerances. ``--set`` change
 ``place_yaw`` in degrees). ``--feedback`` walks the robot with the shipped trunk-attitude
 feedback and plans with the model `stepcast reproduce` fitted on its feedback steps
 (``<robot>-feedback-footprint.json``); ``--command-limit`` is the planners' largest |g|_1 (the
-open loop's is 0.6; ``--feedback`` runs chose the feedback cap of ``reproduce``).
+open loop's is 0.6; ``--feedback`` runs chose the feedback cap of ``reproduce``). ``--gains``
+changes some of the shipped feedback fields, for instance ``'{"feedback_inward_share": 1}'``; the
+learned model then has to be fitted on steps of that gait, so such runs usually take
+``--methods "planner, kinematic model"``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import time
 from pathlib import Path
@@ -28,6 +32,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from stepcast.gait.control import TUNED_FEEDBACK
 from stepcast.plan.footstep_model import limit_for
 from stepcast.plan.planner import PlannerConfig
 from stepcast.predict import KinematicPredictor, load_model
@@ -52,6 +57,9 @@ def main() -> None:
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     parser.add_argument("--feedback", action="store_true")
     parser.add_argument(
+        "--gains", type=json.loads, default={}, help="JSON: feedback fields to change"
+    )
+    parser.add_argument(
         "--command-limit", type=float, help="default: footstep_model.limit_for the robot's gait"
     )
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
@@ -73,15 +81,16 @@ def main() -> None:
     config = PlannerConfig(**changes)
     individual = load_robot(args.robot)
     name = f"{args.robot}-footprint.json"
+    if args.gains and not args.feedback:
+        parser.error("--gains changes the feedback: give --feedback too")
     if args.feedback:
-        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback())
+        gains = {**TUNED_FEEDBACK, **args.gains}
+        individual = dataclasses.replace(individual, gait=individual.gait.with_feedback(gains))
         name = f"{args.robot}-feedback-footprint.json"
-    predictors = {
-        args.robot: {
-            "learned": load_model(args.models / name, individual.gait),
-            "kinematic": KinematicPredictor(individual.gait),
-        }
-    }
+    mine = {"kinematic": KinematicPredictor(individual.gait)}
+    if any("learned" in method for method in args.methods):
+        mine["learned"] = load_model(args.models / name, individual.gait)
+    predictors = {args.robot: mine}
     limit = limit_for(individual.gait) if args.command_limit is None else args.command_limit
     start = time.perf_counter()
     rows = evaluate_planning(
@@ -95,7 +104,8 @@ def main() -> None:
     )
     seconds = time.perf_counter() - start
     table = Table(
-        title=f"{args.robot}{' with feedback' if args.feedback else ''}: {args.targets} "
+        title=f"{args.robot}{' with feedback' if args.feedback else ''}"
+        f"{' ' + json.dumps(args.gains) if args.gains else ''}: {args.targets} "
         f"targets, seed {args.seed}, |g|_1 <= {limit:g}, {config} ({seconds:.0f} s)"
     )
     for column in ("method", "hits", "95 % interval", "falls", "other misses", "steps (mean)"):

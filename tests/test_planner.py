@@ -217,6 +217,12 @@ def test_the_planning_evaluation_is_the_same_for_any_number_of_workers():
     one = evaluate_planning(predictors, 4, seed=2, workers=1)
     three = evaluate_planning(predictors, 4, seed=2, workers=3)
     assert one == three and len(one) == 12
+    # one method alone needs only its predictor, and walks as it does beside the others
+    method = "planner, kinematic model"
+    alone = evaluate_planning(
+        {"ariane": {"kinematic": kinematic}}, 4, seed=2, workers=1, methods=(method,)
+    )
+    assert alone == [r for r in one if r["method"] == method]
 
 
 def test_planning_summary_counts_falls_as_misses():

@@ -119,11 +119,10 @@ def planning_jobs(
     for robot, preds in predictors.items():
         individual = (individuals or {}).get(robot) or load_robot(robot)
         _shared[robot] = Walker(individual)  # each walk clones it, with its own noise
-        for method, predictor in zip(
-            METHODS, (preds["learned"], preds["kinematic"], None), strict=True
-        ):
+        for method, key in zip(METHODS, ("learned", "kinematic", None), strict=True):
             if method not in methods:
                 continue
+            predictor = None if key is None else preds[key]  # only the methods walked
             _shared[robot, method] = (
                 None
                 if predictor is None
