@@ -83,3 +83,61 @@ def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again_outside(ca
         signal.signal(signal.SIGTERM, previous)
         sys.unraisablehook = hook
     assert "Traceback" not in capsys.readouterr().err  # not printed as ignored either
+
+
+@pytest.fixture
+def cli_handlers():
+    """The CLI's SIGTERM handler and a fresh resender, as ``cli.main`` sets them for a run."""
+    from stepcast import cli
+
+    cli._received.clear()
+    cli._resender = cli._Resender()
+    previous = signal.signal(signal.SIGTERM, cli._raise_terminated)
+    yield cli
+    cli._resender.stop()
+    signal.signal(signal.SIGTERM, previous)
+
+
+def test_an_interrupt_lost_in_a_lookup_of_c_code_is_sent_again(cli_handlers):
+    """NumPy looks up ``__array_ufunc__`` on the class of an operand and clears any error of a
+    metaclass ``__getattr__`` (an ``enum``'s): a handler's exception raised there is gone. The
+    CLI sends the interrupt again until the job acts on it."""
+    import enum
+
+    import numpy as np
+
+    cli = cli_handlers
+    sent = []
+
+    class Lookup(enum.EnumMeta):
+        def __getattr__(cls, name):
+            if not sent:
+                sent.append(name)
+                signal.raise_signal(signal.SIGTERM)  # the handler runs here, and raises
+            raise AttributeError(name)
+
+    class Constraint(enum.IntEnum, metaclass=Lookup):
+        NONE = 0
+
+    lost = []
+    with pytest.raises(cli._Terminated):
+        np.array([0, 1]) != Constraint.NONE  # noqa: B015  (the lookup that loses it)
+        lost.append(True)
+        deadline = time.monotonic() + 3 * cli.RESEND_EVERY
+        while time.monotonic() < deadline:  # lines at which Python runs handlers
+            time.sleep(0.001)
+    assert sent and lost  # the first one was lost; a resent one was raised
+
+
+def test_an_interrupt_while_the_job_cleans_up_for_one_is_ignored(cli_handlers):
+    cli = cli_handlers
+    cleaned = False
+    with pytest.raises(cli._Terminated):
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        finally:  # the clean-up for it: a second one (Ctrl-C twice, or a resend) does not cut it
+            signal.raise_signal(signal.SIGTERM)
+            cleaned = True
+    assert cleaned
+    cli._resender.stop()  # the run has ended: one still on its way is not raised
+    signal.raise_signal(signal.SIGTERM)

@@ -919,15 +919,69 @@ class _Terminated(KeyboardInterrupt):
 
 
 _received: list[int] = []  # signals received during this run
+#: How often an interrupt is sent again until the job has acted on it [s].
+RESEND_EVERY = 0.25
+
+
+class _Resender:
+    """Sends the run's first interrupt to the main thread again every ``RESEND_EVERY`` until the
+    run ends (``stop``).
+
+    The handler's exception can be lost where Python runs it: inside a lookup that C code makes
+    and whose error it clears. NumPy does so when it looks for ``__array_ufunc__`` on a class
+    whose metaclass has ``__getattr__``, as an ``enum`` has: an interrupt landing there in
+    scikit-learn's gradient boosting (``monotonic_cst != MonotonicConstraint.NO_CST``) was gone,
+    and the job ran on (the signal test's hangs). Sent again, it lands elsewhere. While the job
+    is already stopping for it, the handlers ignore it (``_stopping``), so that no clean-up is cut.
+    """
+
+    def __init__(self) -> None:
+        self.done = threading.Event()
+        self.thread: threading.Thread | None = None
+
+    def start(self, signum: int) -> None:
+        if self.thread is not None or self.done.is_set():
+            return
+        main = threading.main_thread().ident
+
+        def again() -> None:
+            while not self.done.wait(RESEND_EVERY):
+                signal.pthread_kill(main, signum)
+
+        self.thread = threading.Thread(target=again, name="stepcast-resend", daemon=True)
+        self.thread.start()
+
+    def stop(self) -> None:
+        self.done.set()
+        if self.thread is not None:
+            self.thread.join()
+
+
+_resender = _Resender()
+
+
+def _stopping() -> bool:
+    """Whether the job is already stopping for an interrupt: the handler runs in an ``except``,
+    ``finally`` or ``__exit__`` that handles one (a clean-up), which it must not cut short, or
+    the run has ended (a resent interrupt still on its way)."""
+    if not _received:
+        return False
+    return _resender.done.is_set() or isinstance(sys.exc_info()[1], KeyboardInterrupt)
 
 
 def _raise_terminated(signum: int, frame: object) -> None:
+    if _stopping():
+        return
     _received.append(signum)
+    _resender.start(signum)
     raise _Terminated(signum)
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
+    if _stopping():
+        return
     _received.append(signum)
+    _resender.start(signum)
     raise KeyboardInterrupt
 
 
@@ -1002,6 +1056,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     _received.clear()
+    global _resender
+    _resender = _Resender()
     hook = sys.unraisablehook
     sys.unraisablehook = _redeliver_swallowed(hook)
     previous = {s: signal.signal(s, _raise_terminated) for s in (signal.SIGTERM, signal.SIGHUP)}
@@ -1037,6 +1093,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 1
     finally:
+        _resender.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
         sys.unraisablehook = hook
