@@ -55,18 +55,29 @@ def test_no_interrupt_no_effect(sigint_raises):
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
 
 
-def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again_outside(capsys):
+@pytest.fixture
+def cli_handlers():
+    """The CLI's SIGTERM handler and a fresh resender, as ``cli.main`` sets them for a run (a
+    resender left by an earlier run in this process has ended, and ignores interrupts)."""
+    from stepcast import cli
+
+    cli._received.clear()
+    cli._resender = cli._Resender()
+    previous = signal.signal(signal.SIGTERM, cli._raise_terminated)
+    yield cli
+    cli._resender.stop()
+    signal.signal(signal.SIGTERM, previous)
+
+
+def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again_outside(capsys, cli_handlers):
     """Python runs signal handlers at any line, a garbage collector's callback's included, where
     the handler's exception is printed as ignored: the CLI's hook sends the signal again."""
     import sys
     import weakref
 
-    from stepcast import cli
-
-    cli._received.clear()
+    cli = cli_handlers
     hook = sys.unraisablehook
     sys.unraisablehook = cli._redeliver_swallowed(hook)
-    previous = signal.signal(signal.SIGTERM, cli._raise_terminated)
     try:
 
         class Thing:
@@ -80,22 +91,8 @@ def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again_outside(ca
                 time.sleep(0.001)
         assert ref() is None
     finally:
-        signal.signal(signal.SIGTERM, previous)
         sys.unraisablehook = hook
     assert "Traceback" not in capsys.readouterr().err  # not printed as ignored either
-
-
-@pytest.fixture
-def cli_handlers():
-    """The CLI's SIGTERM handler and a fresh resender, as ``cli.main`` sets them for a run."""
-    from stepcast import cli
-
-    cli._received.clear()
-    cli._resender = cli._Resender()
-    previous = signal.signal(signal.SIGTERM, cli._raise_terminated)
-    yield cli
-    cli._resender.stop()
-    signal.signal(signal.SIGTERM, previous)
 
 
 def test_an_interrupt_lost_in_a_lookup_of_c_code_is_sent_again(cli_handlers):
