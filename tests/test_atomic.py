@@ -33,3 +33,29 @@ def test_file_keeps_the_old_content_on_failure(tmp_path):
         write_json(target, {"x": object()})
     assert json.loads(target.read_text()) == {"a": [1, 2], "b": 1}
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_an_interrupt_in_the_swap_keeps_the_output(tmp_path, monkeypatch):
+    """A signal between the two renames of a replace (old output aside, new one in) takes effect
+    once both are done: without ``interrupts.deferred`` the output is gone."""
+    import signal
+    from pathlib import Path
+
+    from stepcast.interrupts import Interrupted, handled
+
+    target = tmp_path / "out"
+    with atomic_directory(target) as tmp:
+        (tmp / "a.txt").write_text("old")
+    rename = Path.rename
+
+    def rename_then_signal(self, to):
+        moved = rename(self, to)
+        if self == target:  # the old output set aside: the new one is not in yet
+            signal.raise_signal(signal.SIGTERM)
+        return moved
+
+    monkeypatch.setattr(Path, "rename", rename_then_signal)
+    with handled(), pytest.raises(Interrupted):
+        with atomic_directory(target) as tmp:
+            (tmp / "a.txt").write_text("new")
+    assert (target / "a.txt").read_text() == "new"

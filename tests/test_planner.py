@@ -209,19 +209,20 @@ def test_plan_cli_and_its_errors(tmp_path, capsys, rng):
     assert not (tmp_path / "x").exists()
 
 
-def test_the_planning_evaluation_is_the_same_for_any_number_of_workers():
+def test_the_planning_evaluation_is_the_same_on_a_cluster_as_here():
+    from stepcast.engine import open_engine
     from stepcast.report.planning import evaluate_planning
 
     kinematic = KinematicPredictor(ariane().gait)
     predictors = {"ariane": {"learned": kinematic, "kinematic": kinematic}}
-    one = evaluate_planning(predictors, 4, seed=2, workers=1)
-    three = evaluate_planning(predictors, 4, seed=2, workers=3)
-    assert one == three and len(one) == 12
+    here = evaluate_planning(predictors, 4, seed=2)
+    with open_engine(workers=2) as engine:  # the walker and planners go to the workers
+        cluster = evaluate_planning(predictors, 4, seed=2, engine=engine)
+    assert here == cluster and len(here) == 12
     # one method alone needs only its predictor, and walks as it does beside the others
     method = "planner, kinematic model"
-    alone = evaluate_planning(
-        {"ariane": {"kinematic": kinematic}}, 4, seed=2, workers=1, methods=(method,)
-    )
+    alone = evaluate_planning({"ariane": {"kinematic": kinematic}}, 4, seed=2, methods=(method,))
+    one = here
     assert alone == [r for r in one if r["method"] == method]
 
 
@@ -250,24 +251,18 @@ def test_planning_summary_counts_falls_as_misses():
     assert s["hit_share_within_cm"] == {"1": 0.25, "1.5": 0.25, "2": 0.5}
 
 
-def test_one_point_interpolation_is_the_batch_ones_bit_for_bit(model, rng):
-    for _ in range(500):
-        g, leg = rng.uniform(-0.3, 0.3, 3), int(rng.integers(0, 2))
-        np.testing.assert_array_equal(
-            model._interpolate_one(g, leg), model.interpolate(g[None], leg)[0]
-        )
-    # and the batch's sums are einsum's over the cell, as the planner's results were made with
-    g, leg = rng.uniform(-0.6, 0.6, (200, 3)), 1
+def test_the_interpolation_is_scipys_trilinear_one(model, rng):
+    """One interpolation path: the table's trilinear interpolation against scipy's
+    ``RegularGridInterpolator`` (an independent implementation) within the command limit, and
+    a single footstep is the batch's row."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    g, leg = rng.uniform(-0.5, 0.5, (600, 3)), 1
+    g = g[np.abs(g).sum(axis=1) <= 0.5]
     found = model.interpolate(g, leg)  # first: it fills the cells it reads
-    u = (g + 1.0) / (GRID[1] - GRID[0])
-    i0 = u.astype(np.int64)
-    f = u - i0
-    cell = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(-1, 3)
-    corners = model.table[leg][tuple((i0[:, None, :] + cell[None]).transpose(2, 0, 1))]
-    w = [np.stack([1.0 - f[:, a], f[:, a]], axis=1) for a in range(3)]
-    expected = np.einsum("mi,mj,mk,mijkc->mc", *w, corners.reshape(-1, 2, 2, 2, 3))
-    expected[:, 2] = (expected[:, 2] + np.pi) % (2 * np.pi) - np.pi
-    np.testing.assert_array_equal(found, expected)
+    scipy = RegularGridInterpolator((GRID, GRID, GRID), model.table[leg], method="linear")
+    np.testing.assert_allclose(found, scipy(g), atol=1e-12)  # [m], [rad]: rounding only
+    np.testing.assert_array_equal(model.footstep(g[0], leg), found[0])
 
 
 def test_the_error_bound_never_exceeds_the_search(model, rng):

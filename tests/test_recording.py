@@ -122,17 +122,6 @@ def test_gait_log_that_does_not_overlap_the_capture():
         pair_with_gait_log(steps, log.drop(columns="phase"), None)
 
 
-def test_a_crashing_parser_cannot_kill_the_process(good_c3d, monkeypatch):
-    """ezc3d runs in a child: even a segfault there is an error here, not the end of this process."""
-
-    def crash(path):
-        os.kill(os.getpid(), signal.SIGSEGV)
-
-    monkeypatch.setattr(recording_module, "_parse", crash)
-    with pytest.raises(RecordingError, match="parser died"):
-        read_c3d(good_c3d)
-
-
 def test_corrupted_files_never_crash(good_c3d, tmp_path, rng):
     """Bytes flipped in the header and parameters: each file is read or refused with a
     RecordingError (unchecked, some of these made ezc3d segfault or run for 20 s)."""

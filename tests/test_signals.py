@@ -1,5 +1,6 @@
-"""Ctrl-C and SIGTERM at random moments: the job ends, its workers with it, and nothing partial is
-left (issue 10). Each try runs stepcast in its own process and signals it after a random delay."""
+"""Ctrl-C and SIGTERM at chosen points of a job: it ends, its worker processes with it, and
+nothing partial is left (no output, no temporary file, no Dask scratch folder). Each try runs
+stepcast in its own process and signals it when a progress line or a first file appears."""
 
 from __future__ import annotations
 
@@ -7,20 +8,15 @@ import os
 import signal
 import subprocess
 import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from pathlib import Path
 
-import numpy as np
+import psutil
 import pytest
 
-from stepcast.atomic import MARKER
-
-TRIES = 30
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
-#: Generous deadlines for a loaded 2-core machine; the pool itself kills workers at once.
-EXIT_DEADLINE = 10.0  # [s] from the signal to the process's exit
-WORKERS_GONE = 2.0  # [s] from the process's exit until none of its workers is left
+#: A hang guard, not a timing: the promise (about 2 s) is measured in ``benchmarks``.
+EXIT_DEADLINE = 30.0  # [s] from the signal to the process's exit
+REACH_DEADLINE = 300.0  # [s] for the job to reach its point
 
 
 @pytest.fixture(autouse=True)
@@ -33,90 +29,72 @@ def interrupts_not_ignored():
     signal.signal(signal.SIGINT, previous)
 
 
-def _processes_with(text: str) -> list[int]:
-    found = []
-    for pid in os.listdir("/proc"):
-        try:
-            if pid.isdigit() and text in Path(f"/proc/{pid}/cmdline").read_bytes().decode():
-                found.append(int(pid))
-        except OSError:
-            continue
-    return found
-
-
-def _try(argv: list[str], out: Path, delay: float, signum: int) -> dict[str, object]:
-    out.parent.mkdir(parents=True)
+def _try(argv: list[str], tmp_path: Path, point: str, signum: int) -> None:
+    """Run ``stepcast ARGV --out OUT``; when stderr says ``point`` (a progress line) or a file
+    named ``point`` appears under the output's temporary folder, send ``signum``."""
+    out, scratch = tmp_path / "work" / "out", tmp_path / "scratch"
+    out.parent.mkdir()
+    scratch.mkdir()
     process = subprocess.Popen(
         [sys.executable, "-m", "stepcast", *argv, "--out", str(out)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
-        # faulthandler: a hung job is sent SIGABRT, and its threads' stacks tell where it hangs
-        env={**os.environ, "STEPCAST_DEBUG": "", "PYTHONFAULTHANDLER": "1"},
+        env={**os.environ, "STEPCAST_DEBUG": "", "TMPDIR": str(scratch)},
     )
-    time.sleep(delay)
+    lines: list[str] = []
+    reached = threading.Event()
+
+    def read() -> None:
+        for line in process.stderr:
+            lines.append(line)
+            if point in line:
+                reached.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    waited = 0.0
+    while not reached.is_set() and process.poll() is None and waited < REACH_DEADLINE:
+        if "/" in point and list(out.parent.glob(f".{out.name}.*.tmp/{point}")):
+            break
+        reached.wait(0.02)
+        waited += 0.02
+    assert process.poll() is None, f"ended before {point!r}: {''.join(lines)}"
+    children = psutil.Process(process.pid).children(recursive=True)
     process.send_signal(signum)
-    try:
-        code = process.wait(EXIT_DEADLINE)
-    except subprocess.TimeoutExpired:
-        process.send_signal(signal.SIGABRT)
-        try:
-            _, err = process.communicate(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            err = "(no stack dump within 5 s of SIGABRT)"
-        # the threads' stacks, without the list of extension modules that ends the dump
-        stacks = err[err.find("Fatal Python error") :].split("\nExtension modules:")[0]
-        return {"hung": True, "delay": delay, "stacks": stacks[:8000]}
-    err = process.stderr.read()
-    deadline = time.monotonic() + WORKERS_GONE
-    while _processes_with(str(out)) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return {
-        "hung": False,
-        "delay": delay,
-        "code": code,
-        "err": err,
-        "orphans": _processes_with(str(out)),
-        "entries": sorted(p.name for p in out.parent.iterdir()),
-    }
+    code = process.wait(EXIT_DEADLINE)
+    reader.join(5)
+    err = "".join(lines)
+    assert code == 128 + signum, err
+    assert f"stopped by {signal.Signals(signum).name}" in err and "Traceback" not in err, err
+    _, alive = psutil.wait_procs(children, timeout=5)
+    assert not alive, f"processes left: {alive}"
+    assert list(out.parent.iterdir()) == [], "partial output left"
+    assert list(scratch.iterdir()) == [], "a temporary folder left"
 
 
-def _check(result: dict[str, object], out: Path, signum: int, complete: str) -> None:
-    assert not result["hung"], f"still running {EXIT_DEADLINE} s after the signal: {result}"
-    assert not result["orphans"], f"workers left: {result}"
-    assert "Traceback" not in result["err"], result
-    if result["entries"] == [out.name]:  # it finished before the signal took effect: whole
-        assert (out / complete).is_file() and (out / MARKER).is_file(), result
-        return
-    assert result["entries"] == [], f"partial output left behind: {result}"
-    # 128 + N is what stepcast returns; -N (ended by the signal itself, when it lands as the
-    # interpreter shuts down) tells a shell the same
-    assert result["code"] in (128 + signum, -signum), result
+REPRODUCE = ["reproduce", "--quick", "--minutes", "0.3", "--workers", "2"]
 
 
-@pytest.mark.slow
-def test_signals_during_reproduce_quick(tmp_path):
-    rng = np.random.default_rng(10)
-    # a quick run takes about 55 s here with the OP3 rows; the tries stop it in its first 22 s
-    # (simulate to planning), which keeps this test at about 4 minutes
-    delays = rng.uniform(0.3, 22.0, TRIES)
-    tries = [
-        (["reproduce", "--quick"], tmp_path / f"try{i}" / "results", float(d), SIGNALS[i % 2])
-        for i, d in enumerate(delays)
-    ]
-    with ThreadPoolExecutor(2) as threads:  # two at a time: a loaded machine, as users have
-        results = list(threads.map(lambda t: _try(*t), tries))
-    for (_, out, _, signum), result in zip(tries, results, strict=True):
-        _check(result, out, signum, "report.html")
+@pytest.mark.parametrize(
+    ("point", "signum"),
+    [
+        ("simulate: started", signal.SIGINT),  # the cluster has started
+        ("sessions/ariane-1/session.json", signal.SIGTERM),  # the first session is written
+        ("experiments: started", signal.SIGTERM),  # models on disk, tasks in flight
+        ("planning: started", signal.SIGINT),  # walkers and planners sent to the workers
+    ],
+)
+def test_a_signal_stops_reproduce(tmp_path, point, signum):
+    _try(REPRODUCE, tmp_path, point, signum)
 
 
-@pytest.mark.slow
-def test_signals_during_a_session_write(tmp_path):
-    rng = np.random.default_rng(11)
-    delays = rng.uniform(0.3, 3.5, TRIES)  # 0.5 minutes: about 2.5 s of simulating and writing
-    for i, delay in enumerate(delays):
-        out = tmp_path / f"try{i}" / "session"
-        signum = SIGNALS[i % 2]
-        result = _try(["walk", "--minutes", "0.5"], out, float(delay), signum)
-        _check(result, out, signum, "session.json")
+@pytest.mark.parametrize(
+    ("point", "signum"),
+    [
+        ("walking ariane: started", signal.SIGTERM),
+        ("session.c3d", signal.SIGINT),  # the session's files being written
+    ],
+)
+def test_a_signal_stops_a_walk(tmp_path, point, signum):
+    _try(["walk", "--minutes", "2"], tmp_path, point, signum)

@@ -58,7 +58,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = None
     try:
-        with interrupts.held():  # made and named whole, so that the cleanup below knows it
+        with interrupts.deferred():  # made and named whole, so that the cleanup below knows it
             tmp = Path(
                 tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
             )
@@ -66,7 +66,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
         yield tmp
         marker = {"written_by": "stepcast", "files": _manifest(tmp)}
         (tmp / MARKER).write_text(json.dumps(marker, indent=1) + "\n", encoding="utf-8")
-        with interrupts.held():  # the swap happens whole: an interrupt waits for it
+        with interrupts.deferred():  # the swap happens whole: an interrupt waits for it
             if target.exists():
                 _check_replaceable_directory(target)  # again: it may have changed meanwhile
                 old = target.with_name(f".{target.name}.old-{os.getpid()}.tmp")
@@ -77,7 +77,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
                 tmp.rename(target)
     except BaseException:
         if tmp is not None:
-            with interrupts.held():
+            with interrupts.deferred():
                 shutil.rmtree(tmp, ignore_errors=True)
         raise
 
@@ -102,7 +102,7 @@ def atomic_file(target: Path, mode: str = "wb") -> Iterator[Path]:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = None
     try:
-        with interrupts.held():  # made and named whole, so that the cleanup below knows it
+        with interrupts.deferred():  # made and named whole, so that the cleanup below knows it
             # keep the suffix last: some writers (ezc3d) append their own suffix to names without it
             fd, name = tempfile.mkstemp(
                 prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent
@@ -114,7 +114,7 @@ def atomic_file(target: Path, mode: str = "wb") -> Iterator[Path]:
         os.replace(tmp, target)
     except BaseException:
         if tmp is not None:
-            with interrupts.held():
+            with interrupts.deferred():
                 tmp.unlink(missing_ok=True)
         raise
 

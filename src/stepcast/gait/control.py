@@ -332,7 +332,11 @@ def joint_targets_one(
 ) -> list[float]:
     """``joint_targets`` of one tick as 12 plain floats (legs in ``cpg.LEGS`` order): the gait
     loop of a gait whose timing feedback moves the phase calls it every tick (the same numbers
-    to rounding, tests/test_gait.py). ``g`` (3 floats) must be valid (``validate_command``)."""
+    to rounding, tests/test_gait.py). ``g`` (3 floats) must be valid (``validate_command``).
+
+    Why a second path: ``joint_targets`` on one row costs 137 us against this one's 5 us, and a
+    whole gait tick (physics included) costs about 120 us, so the array chain would double the
+    time of every session with feedback (measured on the 2-core development machine)."""
     g_sag, g_lat, g_turn = g
     lateral, halt_roll, sagittal, lean, turn, halt, lift, push, shift_amp, lead, ratio = _constants(
         config

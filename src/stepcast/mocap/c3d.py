@@ -2,27 +2,24 @@
 
 ezc3d is C++, so a malformed file must not be able to take the caller's process down: the header is
 checked here first (magic byte, block pointers, processor type, the data section fits the file),
-and ezc3d then parses in a forked child process whose death is reported as an error.
+and only then does ezc3d parse it, in this process: no file of ``tests/test_fuzz.py`` that passes
+these checks takes ezc3d down.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import struct
 import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from stepcast import interrupts
 from stepcast.atomic import atomic_file
 from stepcast.errors import InvalidConfigError, RecordingError
-from stepcast.pool import POLL
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels
 
 UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
@@ -172,7 +169,7 @@ def _text(values: object) -> list[str]:
 
 
 def _parse(path: str) -> dict[str, object]:
-    """Runs in the child: ezc3d -> plain Python and numpy (picklable)."""
+    """ezc3d -> plain Python and numpy."""
     import ezc3d
 
     c3d = ezc3d.c3d(path, extract_forceplat_data=False)
@@ -254,6 +251,8 @@ def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float
     if scale >= 0 or processor == 85:
         raise ValueError("integer or DEC-format C3D files past frame 65535 are not supported")
     words = 4 * n_points + n_analog
+    if (data_start - 1) * 512 + frames * words * 4 > os.path.getsize(path):
+        raise ValueError(f"TRIAL announces {frames} frames but the data section holds fewer")
     data = np.fromfile(
         path, dtype=endian + "f4", offset=(data_start - 1) * 512, count=frames * words
     )
@@ -265,79 +264,14 @@ def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float
     return np.ascontiguousarray(np.transpose(xyz, (2, 1, 0)))
 
 
-def _die_with(parent: int) -> None:
-    """Make this process die with the process ``parent`` that forked it: killed by the kernel
-    when that one ends (Linux's PR_SET_PDEATHSIG), and at once if it is gone already. A parser
-    whose parent was killed (a pool's worker, on an interrupt) would otherwise block for ever on
-    the pipe no one reads, holding its parent's stderr open."""
-    import ctypes
-    import os
-    import signal
-    import sys
-
-    if sys.platform.startswith("linux"):
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
-    if os.getppid() != parent:
-        os._exit(1)
-
-
-def _child(path: str, conn, parent: int) -> None:  # pragma: no cover - runs in the child process
-    import faulthandler
-    import signal
-
-    _die_with(parent)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C, and kills us
-    # forked inside ``interrupts.held``: the parent's handlers and blocked mask are not this
-    # process's; SIGTERM and SIGHUP end it, as they end any process
-    for s in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(s, signal.SIG_DFL)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGHUP})
-    faulthandler.disable()  # a crash here is reported by the parent in one line, not as a dump
+def _parse_checked(path: Path) -> dict[str, object]:
+    """``_parse``, its errors as ``RecordingError``."""
     try:
-        try:
-            result = ("ok", _parse(path))
-        except Exception as exc:
-            result = ("error", f"{type(exc).__name__}: {exc}")
-        conn.send(result)
-    except OSError:  # the parent is gone: nobody to tell
-        pass
-    finally:
-        conn.close()
-
-
-def _parse_isolated(path: Path) -> dict[str, object]:
-    context = multiprocessing.get_context("fork")
-    parent, child = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(str(path), child, os.getpid()), daemon=True)
-    try:
-        with interrupts.held():  # started whole, so that the ``except`` below can kill it
-            process.start()
-        child.close()
-        deadline = time.monotonic() + PARSE_TIMEOUT
-        # in slices, so that an interrupt the kernel gave another thread is raised promptly
-        while not parent.poll(POLL):
-            if time.monotonic() > deadline:
-                process.kill()
-                raise RecordingError(f"{path}: parsing took longer than {PARSE_TIMEOUT:g} s")
-        status, payload = parent.recv()
-    except EOFError:
-        process.join()
+        return _parse(str(path))
+    except Exception as exc:  # ezc3d's own, or numpy's on what it returned: the file is bad
         raise RecordingError(
-            f"{path}: the C3D parser died reading this file (exit code {process.exitcode}); "
-            "the file is malformed"
+            f"{path}: not a readable C3D file ({type(exc).__name__}: {exc})"
         ) from None
-    except BaseException:  # an interrupt: the child must not outlive it
-        if process.pid is not None:
-            process.kill()
-        raise
-    finally:
-        parent.close()
-        if process.pid is not None:
-            process.join(timeout=5)
-    if status != "ok":
-        raise RecordingError(f"{path}: not a readable C3D file ({payload})")
-    return payload  # type: ignore[return-value]
 
 
 def read_c3d(path: Path | str) -> Recording:
@@ -350,7 +284,7 @@ def read_c3d(path: Path | str) -> Recording:
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     _check_header(path)
-    raw = _parse_isolated(path)
+    raw = _parse_checked(path)
     labels: list[str] = raw["labels"]  # type: ignore[assignment]
     points = raw["points"]
     if not labels or points.shape[1] == 0 or points.shape[2] == 0:  # type: ignore[union-attr]

@@ -90,6 +90,16 @@ class Walk:
     def hit(self) -> bool:
         return is_hit(self.position_error, self.yaw_error)
 
+    def describe(self) -> str:
+        """One line: where the foot landed against the target, or the fall."""
+        if self.fell:
+            return f"the robot fell after {self.steps} steps"
+        return (
+            f"landed {100 * self.position_error:.2f} cm and {math.degrees(self.yaw_error):.2f} deg "
+            f"from the target after {self.steps} steps ({'hit' if self.hit else 'miss'}: "
+            f"{100 * HIT_POSITION:g} cm, {math.degrees(HIT_YAW):g} deg)"
+        )
+
 
 def is_hit(position_error: float, yaw_error: float, position: float = HIT_POSITION) -> bool:
     """Whether a final foot pose ``position_error`` [m] and ``yaw_error`` [rad] from the target

@@ -3,7 +3,6 @@ reach, inverted within the box of commands that the gait's rate limiter allows a
 
 from __future__ import annotations
 
-import bisect
 import functools
 import math
 from collections.abc import Sequence
@@ -14,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepcast.errors import PlanningError
 from stepcast.gait.control import GaitConfig
 from stepcast.gait.cpg import LEFT, RIGHT
-from stepcast.geometry import TAU, relative_pose, wrap_angle
+from stepcast.geometry import relative_pose, wrap_angle
 from stepcast.predict.base import FOOTPRINT, Predictor, require_target
 
 YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
@@ -99,9 +98,6 @@ class FootstepModel:
                 np.mean(np.abs(unit[2] - halt[:, 2])),
             ]
         )
-        self.advance_floats: tuple[float, ...] = tuple(self.advance.tolist())
-        #: known grid cells as nested floats, by (leg, i, j, k): the table only ever gains entries
-        self._cells: dict[tuple[int, int, int, int], list] = {}
         #: bounding boxes of the footsteps near a step's box of commands (``error_bound``)
         self._bounds: dict[tuple[int, ...], tuple[float, ...]] = {}
 
@@ -134,37 +130,11 @@ class FootstepModel:
         cells = (corner[:, None, :] + _CORNERS[None]).reshape(-1, 3)
         self._fill(leg, np.unique(np.ravel_multi_index(np.minimum(cells, n - 1).T, (n, n, n))))
 
-    def _cell(self, g: Sequence[float], leg: int) -> tuple[list, tuple[float, float, float]]:
-        """The known corners of the grid cell holding command ``g`` (3,), as eight (x, y, yaw)
-        tuples in C order (the corner at i + a, j + b, k + d is number 4 a + 2 b + d), and ``g``'s
-        fractions in the cell (scalar code: the planner calls this every step)."""
-        ux = (float(g[0]) + 1.0) / _SPACING
-        uy = (float(g[1]) + 1.0) / _SPACING
-        uz = (float(g[2]) + 1.0) / _SPACING
-        ux = _TOP if ux > _TOP else (0.0 if ux < 0.0 else ux)
-        uy = _TOP if uy > _TOP else (0.0 if uy < 0.0 else uy)
-        uz = _TOP if uz > _TOP else (0.0 if uz < 0.0 else uz)
-        i, j, k = int(ux), int(uy), int(uz)
-        key = (leg, i, j, k)
-        cube = self._cells.get(key)
-        if cube is None:
-            block = self.table[leg][i : i + 2, j : j + 2, k : k + 2]
-            if np.isnan(block[..., 0]).any():  # a command the planner does not read ahead
-                self._known_cubes(leg, np.array([[i, j, k]]))
-            cube = self._cells[key] = [tuple(c) for c in block.reshape(8, 3).tolist()]
-        return cube, (ux - i, uy - j, uz - k)
-
     def _box(self, g_now: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Grid index ranges [lo, hi) per axis of the commands the next step can reach."""
-        lo, hi = self._box_floats(np.asarray(g_now, dtype=np.float64).tolist())
-        return np.array(lo), np.array(hi)
-
-    def _box_floats(self, now: Sequence[float]) -> tuple[list[int], list[int]]:
-        """``_box`` in lists (bisect on the grid's floats: ``np.searchsorted``'s answer without its
-        per-call cost)."""
-        n, change = len(GRID), self.max_change
-        lo = [min(max(bisect.bisect_left(_GRID, v - change - 1e-9), 0), n - 1) for v in now]
-        hi = [min(max(bisect.bisect_right(_GRID, v + change + 1e-9), 1), n) for v in now]
+        now, n = np.asarray(g_now, dtype=np.float64), len(GRID)
+        lo = np.clip(np.searchsorted(GRID, now - self.max_change - 1e-9, "left"), 0, n - 1)
+        hi = np.clip(np.searchsorted(GRID, now + self.max_change + 1e-9, "right"), 1, n)
         return lo, hi
 
     def error_bound(self, goal: Sequence[float], leg: int, g_now: Sequence[float]) -> float:
@@ -177,8 +147,8 @@ class FootstepModel:
         box to one above it (interpolation's cells; those within the command limit and three
         spacings beyond are all known, ``__init__``).
         """
-        lo, hi = self._box_floats(g_now)
-        key = (leg, *lo, *hi)
+        lo, hi = self._box(g_now)
+        key = (leg, *lo.tolist(), *hi.tolist())
         bounds = self._bounds.get(key)
         if bounds is None:
             top = len(GRID)
@@ -216,7 +186,7 @@ class FootstepModel:
 
         Returns ``(g, predicted footstep, weighted error [m])``.
         """
-        lo, hi = self._box_floats(g_now.tolist())
+        lo, hi = self._box(g_now)
         box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]), slice(lo[2], hi[2]))
         diff = self.table[leg][box] - goal
         diff[..., 2] = wrap_angle(diff[..., 2]) * YAW_WEIGHT
@@ -252,7 +222,7 @@ class FootstepModel:
             d[:, 2] = wrap_angle(d[:, 2]) * YAW_WEIGHT
             g = candidates[int(np.argmin((d * d).sum(axis=1)))]
         weights = np.array([1.0, 1.0, YAW_WEIGHT])
-        p = self._interpolate_one(g, leg)
+        p = self.footstep(g, leg)
         err = (p - goal) * weights
         err[2] = wrap_angle(p[2] - goal[2]) * YAW_WEIGHT
         return g, p, float(np.linalg.norm(err))
@@ -309,45 +279,13 @@ class FootstepModel:
         w[:, :, 0] = 1.0 - f
         w[:, :, 1] = f
         weights = (w[:, 0, :, None, None] * w[:, 1, None, :, None]) * w[:, 2, None, None, :]
-        terms = weights.reshape(-1, 8, 1) * corners
-        # summed corner by corner from zero: the order of einsum("mi,mj,mk,mijkc->mc", ...), which
-        # this replaces at a third of its cost (``_interpolate_one`` does the same in floats; tested)
-        out = 0.0 + terms[:, 0]
-        for corner in range(1, 8):
-            out = out + terms[:, corner]
+        out = np.einsum("mc,mcd->md", weights.reshape(-1, 8), corners)
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
-    def _interpolate_one(self, g: NDArray[np.float64], leg: int) -> NDArray[np.float64]:
-        """``interpolate`` at one command, in floats: the same products, summed in the same order
-        as numpy's einsum there, (((w_i w_j) w_k) corner_ijk) over i, j, k in turn (tested)."""
-        corners, fractions = self._cell(g, leg)
-        w = [(1.0 - f, f) for f in fractions]
-        weights = [(w[0][a] * w[1][b]) * w[2][d] for a in (0, 1) for b in (0, 1) for d in (0, 1)]
-        out = []
-        for axis in range(3):
-            acc = 0.0
-            for weight, corner in zip(weights, corners, strict=True):
-                acc = acc + weight * corner[axis]
-            out.append(acc)
-        out[2] = wrap_angle(out[2])
-        return np.array(out)
-
     def footstep(self, g: ArrayLike, leg: int) -> NDArray[np.float64]:
-        """The tabulated footstep at one command, shape (3,): trilinear, in scalar code (per step)."""
-        return np.array(self.footstep_floats(np.asarray(g, dtype=np.float64).tolist(), leg))
-
-    def footstep_floats(self, g: Sequence[float], leg: int) -> tuple[float, float, float]:
-        """``footstep`` on floats: the same products and sums as numpy's on the cell's corners,
-        without its per-call cost."""
-        (c000, c001, c010, c011, c100, c101, c110, c111), (fx, fy, fz) = self._cell(g, leg)
-        gx, gy, gz = 1 - fx, 1 - fy, 1 - fz
-        x, y, yaw = (
-            ((c000[n] * gz + c001[n] * fz) * gy + (c010[n] * gz + c011[n] * fz) * fy) * gx
-            + ((c100[n] * gz + c101[n] * fz) * gy + (c110[n] * gz + c111[n] * fz) * fy) * fx
-            for n in (0, 1, 2)
-        )
-        return (x, y, (yaw + math.pi) % TAU - math.pi)  # ``wrap_angle``'s, inline
+        """The tabulated footstep at one command ``g`` (3,): ``interpolate`` of one row."""
+        return self.interpolate(np.asarray(g, dtype=np.float64).reshape(1, 3), leg)[0]
 
 
 _OFFSETS = np.stack(
@@ -355,9 +293,6 @@ _OFFSETS = np.stack(
 ).reshape(-1, 3)
 #: the two rounds of refinement's candidate offsets around the best command so far
 _REFINE = [radius * _OFFSETS for radius in (SPACING / 2, SPACING / 4)]
-_GRID = GRID.tolist()  # for bisect
-_SPACING = float(SPACING)
-_TOP = len(GRID) - 1 - 1e-9  # the largest grid coordinate a cell's lower corner may have
 _CELL = np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")  # index offsets of a grid cell's corners
 _CORNERS = np.stack([c.ravel() for c in _CELL], axis=1)  # the same, (8, 3)
 #: the same as flat offsets in a table of the grid's shape, in C order

@@ -129,13 +129,13 @@ class FootstepPlanner:
                 final = leg == target_leg and self._placed(p, p_goal)
                 return _floats(g), compose(support, p.tolist()), final
         g = self._braking_command(midpose(feet[0], feet[1]), goal_stance, g_now)
-        return g, compose(support, self.model.footstep_floats(g, leg)), False
+        return g, compose(support, self.model.footstep(g, leg).tolist()), False
 
     def _braking_command(self, stance: Pose, goal: Pose, g_now: Pose) -> Pose:
         """Walk the stance toward the goal stance on the braking curve, within the step's box of
         commands and the command limit (scalar code: it runs every step)."""
         ex, ey, eyaw = relative(stance, goal)
-        ax, ay, ayaw = self.model.advance_floats
+        ax, ay, ayaw = self.model.advance.tolist()
         change, limit = self.model.max_change, self.model.command_limit
         two_dg = 2.0 * change
         # one axis at a time, unrolled, and min and max as comparisons (the same answers on

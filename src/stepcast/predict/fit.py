@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,24 @@ class FittedModel:
     @property
     def steps(self) -> int:
         return int(self.provenance["steps"])  # type: ignore[call-overload]
+
+    def describe(self) -> str:
+        """One line: the model, its steps and its cross-validated error (the lines' equations)."""
+        p, robot = self.predictor, self.provenance["robot"]
+        if isinstance(p, TermPredictor):
+            cv = self.provenance.get("cv_blocks", {})
+            error = (
+                f"; cross-validated {cv['position_mean_cm']:.2f} cm, {cv['yaw_mean_deg']:.2f} deg"
+                if cv
+                else ""
+            )
+            return f"fitted {p.name} ({p.target} target) on {self.steps} steps of {robot}{error}"
+        m = p.model
+        lines = ", ".join(
+            f"{a} = {m.coef_[i]:.4g} x + {m.intercept_[i]:.4g} (sigma {m.residual_std_[i]:.3g})"
+            for i, a in enumerate(("sagittal", "lateral", "yaw"))
+        )
+        return f"fitted on {self.steps} steps of {robot}: {lines}"
 
     def save(self, path: Path) -> None:
         if isinstance(self.predictor, TermPredictor):
@@ -123,3 +142,36 @@ def _fit_term_model(
         ok = defined & np.isfinite(predicted).all(axis=1)
         provenance["cv_blocks"] = summary(footstep_errors(predicted[ok], measured[ok]))
     return FittedModel(predictor, provenance)
+
+
+def fit_steps_file(
+    path: Path,
+    robot: str | None,
+    load_robot: Callable[[str], Individual],
+    model: str = "lines",
+    target: str = "paper",
+) -> FittedModel:
+    """``fit_predictor`` on the steps table at ``path`` for ``robot`` (``load_robot`` of it), or
+    for the table's only robot when None.
+
+    Raises:
+        StepcastError: the table names several robots and ``robot`` is None, or none of them is
+            ``robot``; the table or the fit is bad (``fit_predictor``).
+    """
+    from stepcast.mocap.steps import read_table
+
+    steps = usable_steps(read_table(path, "steps table"))
+    robots = sorted(steps["robot"].astype(str).unique())
+    if robot is None and len(robots) != 1:
+        raise FitError(
+            f"the steps come from {len(robots)} robots ({', '.join(robots) or 'none named'}); "
+            "name the one whose configuration c the model is for with --robot"
+        )
+    individual = load_robot(robot or robots[0])
+    named = [r for r in robots if r]
+    if named and individual.name not in named and robot not in named:
+        raise FitError(
+            f"the steps table holds steps of {', '.join(named)}, none of {individual.name}: a "
+            f"model for {individual.name} needs its own steps; valid --robot: {', '.join(named)}"
+        )
+    return fit_predictor(steps, individual, source=str(path), model=model, target=target)

@@ -10,7 +10,7 @@ import numpy as np
 from stepcast.atomic import write_json
 from stepcast.errors import FitError, ModelFileError, NotFittedError, StepcastError
 from stepcast.gait.control import GaitConfig
-from stepcast.predict.base import ANGLE_NAMES, AXES, AXIS_ANGLE
+from stepcast.predict.base import ANGLE_NAMES, AXES, AXIS_ANGLE, Predictor
 from stepcast.predict.linear import LearnedPredictor, LinearFootstepModel
 from stepcast.predict.models import MODELS, TARGETS, TermPredictor
 from stepcast.robot.dimensions import NOMINAL
@@ -242,3 +242,19 @@ def load_model(path: Path, gait: GaitConfig | None = None) -> LearnedPredictor:
     _check_configuration(path, model_gait, gait)
     model.n_samples_ = steps
     return LearnedPredictor(gait or model_gait, model)
+
+
+def describe_footstep(predictor: Predictor, command: tuple[float, float, float], leg: str) -> str:
+    """One line: where ``leg`` lands for ``command``, in the frame of ``predictor``'s target."""
+    p = predictor.footsteps(np.array([command]), np.array([leg]))[0]
+    where = (
+        f"{leg} foot lands at x = {100 * p[0]:+.2f} cm, y = {100 * p[1]:+.2f} cm, "
+        f"yaw = {np.degrees(p[2]):+.2f} deg"
+    )
+    if getattr(predictor, "target", "paper") == "footprint":
+        return f"{where} from where the other foot landed"
+    q = predictor.predict(np.array([command]), np.array([leg]))[0]
+    return (
+        f"{where} in the support foot's frame (trunk frame: sagittal {100 * q[0]:+.2f} cm, "
+        f"lateral {100 * q[1]:+.2f} cm, yaw {np.degrees(q[2]):+.2f} deg)"
+    )

@@ -9,11 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepcast.atomic import atomic_directory, write_json
+from stepcast.engine import Engine
 from stepcast.gait.cpg import LEGS
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
-from stepcast.pool import pool_map, worker_pool
 from stepcast.predict.base import Predictor
 from stepcast.robot.individuals import Individual
 from stepcast.sim.robots import load_robot
@@ -38,16 +38,19 @@ def random_targets(
 #: end, whatever the number of workers (each job's walks are the same for any number).
 TARGETS_PER_JOB = 5
 
-#: What the evaluation's workers share, set in the parent before they are forked: per robot a
-#: settled walker to clone for each walk, per (robot, method) its planner (None: naive).
-_shared: dict[object, object] = {}
 
-
-def _walks(job: tuple) -> list[dict[str, object]]:
-    """Worker: one robot and one method over a range of targets (runs in a process)."""
-    robot, method, targets, legs, seed, first = job
-    settled: Walker = _shared[robot]  # type: ignore[assignment]
-    planner: FootstepPlanner | None = _shared[robot, method]  # type: ignore[assignment]
+def _walks(
+    settled: Walker,
+    planner: FootstepPlanner | None,
+    robot: str,
+    method: str,
+    targets: NDArray[np.float64],
+    legs: NDArray[np.int64],
+    seed: int,
+    first: int,
+) -> list[dict[str, object]]:
+    """A task: one robot and one method (``planner`` None: the naive controller) over a range of
+    targets, each walk from a clone of the ``settled`` walker."""
     out = []
     for i, (target, leg) in enumerate(zip(targets, legs, strict=True), start=first):
         walk = walk_to(settled.clone(np.random.default_rng([seed, i])), planner, target, int(leg))
@@ -71,14 +74,14 @@ def evaluate_planning(
     predictors: dict[str, dict[str, Predictor]],
     n_targets: int,
     seed: int,
-    workers: int = 2,
+    engine: Engine | None = None,
     config: PlannerConfig | None = None,
     individuals: dict[str, Individual] | None = None,
     methods: tuple[str, ...] = METHODS,
     command_limit: float | None = None,
 ) -> list[dict[str, object]]:
-    """Every method on the same ``n_targets`` random targets for each robot; the same rows for
-    any number of ``workers``.
+    """Every method on the same ``n_targets`` random targets for each robot, as tasks on
+    ``engine``; the same rows on any engine.
 
     Args:
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
@@ -93,13 +96,11 @@ def evaluate_planning(
     Returns:
         One row per walk (robot, method, target, steps, errors [m, rad], hit, fell).
     """
-    jobs = planning_jobs(predictors, n_targets, seed, config, individuals, methods, command_limit)
-    try:
-        with worker_pool(workers) as pool:  # forked now: the workers inherit ``_shared``
-            results = pool_map(pool, _walks, jobs)
-    finally:
-        _shared.clear()
-    return [row for part in results for row in part]
+    engine = engine or Engine()
+    jobs = planning_jobs(
+        predictors, n_targets, seed, config, individuals, methods, command_limit, engine
+    )
+    return [row for part in engine.map(_walks, jobs) for row in part]
 
 
 def planning_jobs(
@@ -110,29 +111,34 @@ def planning_jobs(
     individuals: dict[str, Individual] | None = None,
     methods: tuple[str, ...] = METHODS,
     command_limit: float | None = None,
+    engine: Engine | None = None,
 ) -> list[tuple]:
     """The evaluation's jobs for ``_walks``, each planner built once and each robot settled once
-    (in ``_shared``, which the jobs need in the process that runs them)."""
+    (and shared with ``engine``'s workers once)."""
+    engine = engine or Engine()
     targets, legs = random_targets(n_targets, np.random.default_rng(seed))
     jobs = []
-    _shared.clear()
     for robot, preds in predictors.items():
         individual = (individuals or {}).get(robot) or load_robot(robot)
-        _shared[robot] = Walker(individual)  # each walk clones it, with its own noise
+        settled = engine.share(Walker(individual))  # each walk clones it, with its own noise
         for method, key in zip(METHODS, ("learned", "kinematic", None), strict=True):
             if method not in methods:
                 continue
             predictor = None if key is None else preds[key]  # only the methods walked
-            _shared[robot, method] = (
+            planner = (
                 None
                 if predictor is None
-                else FootstepPlanner(
-                    FootstepModel(predictor, individual.gait, command_limit), config
+                else engine.share(
+                    FootstepPlanner(
+                        FootstepModel(predictor, individual.gait, command_limit), config
+                    )
                 )
             )
             for lo in range(0, n_targets, TARGETS_PER_JOB):
                 hi = min(n_targets, lo + TARGETS_PER_JOB)
-                jobs.append((robot, method, targets[lo:hi], legs[lo:hi], seed, lo))
+                jobs.append(
+                    (settled, planner, robot, method, targets[lo:hi], legs[lo:hi], seed, lo)
+                )
     return jobs
 
 
@@ -225,3 +231,36 @@ def write_walk(out: Path, walk: Walk, about: dict[str, object]) -> None:
         fig, ax = plt.subplots(figsize=(7, 6))
         plot_walk(walk, ax)
         save_figure(fig, tmp / "plan.png")
+
+
+def plan_to_target(
+    individual: Individual,
+    model: Path | None,
+    target: tuple[float, float, float],
+    foot: str,
+    seed: int,
+    out: Path,
+) -> Walk:
+    """``stepcast plan``: ``individual`` walks to put ``foot`` on ``target`` [m, m, rad] with a
+    planner on the footprint model file ``model`` (the kinematic model when None); writes the
+    directory ``out`` (``write_walk``)."""
+    from stepcast.predict.base import FOOTPRINT, require_target
+    from stepcast.predict.kinematic import KinematicPredictor
+    from stepcast.predict.model_file import load_model
+
+    predictor = (
+        load_model(model, individual.gait)
+        if model
+        else KinematicPredictor(individual.gait, individual.dimensions)
+    )
+    require_target(
+        predictor, FOOTPRINT, "the planner (it steps from where each foot landed)", str(model or "")
+    )
+    walk = plan_and_walk(individual, predictor, np.array(target), LEGS.index(foot), seed)
+    about = {
+        "robot": individual.name,
+        "model": str(model) if model else "kinematic",
+        "feedback": individual.gait.feedback,
+    }
+    write_walk(out, walk, about)
+    return walk

@@ -26,7 +26,8 @@ import numpy as np
 import pandas as pd
 
 from stepcast.atomic import write_json, write_table
-from stepcast.errors import InvalidConfigError, OutputError, StepcastError, UnknownRobotError
+from stepcast.engine import Engine
+from stepcast.errors import InvalidConfigError, OutputError, UnknownRobotError
 from stepcast.predict.models import MODELS, TARGETS, target_values
 from stepcast.predict.validation import step_arrays, usable_steps
 from stepcast.robot.individuals import BUILT_IN, Imperfections, Individual
@@ -334,88 +335,24 @@ def _short(value: object) -> str:
     return repr(value)
 
 
-def connect(scheduler: str | None, workers: int) -> tuple[object, Callable[[], None]]:
-    """A Dask client: of a running scheduler at ``scheduler`` (``tcp://host:8786``), else of a
-    ``LocalCluster`` of ``workers`` single-threaded processes. Returns ``(client, close)``.
-
-    Raises:
-        StepcastError: the scheduler cannot be reached.
-    """
-    import logging
-
-    import dask
-    from dask.distributed import Client, LocalCluster
-
-    logging.getLogger("distributed").setLevel(logging.ERROR)
-    # a task forks the C3D parser (``mocap.c3d``), which daemonic worker processes may not
-    dask.config.set({"distributed.worker.daemon": False})
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="5s")
-        except (OSError, TimeoutError) as exc:
-            raise StepcastError(
-                f"cannot reach the Dask scheduler at {scheduler!r} ({type(exc).__name__}); start "
-                "one with 'dask scheduler' and give its address, e.g. tcp://host:8786 "
-                "(docs/population.md)"
-            ) from None
-        return client, client.close
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
-    client = Client(cluster)
-
-    def close() -> None:
-        client.close()
-        cluster.close()
-
-    return client, close
-
-
 def run_study(
     folder: StudyFolder,
-    client: object | None,
+    engine: Engine | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> pd.DataFrame:
-    """Every individual not yet on disk, as tasks on ``client`` (in this process when None);
-    each result is written as it arrives. Returns the gathered table (``population.parquet``)."""
+    """Every individual not yet on disk, as tasks on ``engine`` (here when None); each result is
+    written as it arrives, so that an interrupted study resumes. Returns the gathered table
+    (``population.parquet``)."""
     todo = [s for s in folder.config.robots if s not in folder.done()]
     total, finished = len(folder.config.robots), len(folder.config.robots) - len(todo)
     report = progress or (lambda done, total: None)
-    report(finished, total)
     c = folder.config
-    if client is None:
-        for spec in todo:
-            folder.record(spec, study_individual(spec, c.minutes, c.seed, c.base))
-            finished += 1
-            report(finished, total)
-    else:
-        from dask.distributed import as_completed
-
-        futures = {
-            client.submit(  # type: ignore[attr-defined]
-                study_individual,
-                spec,
-                c.minutes,
-                c.seed,
-                c.base,
-                key=f"stepcast-{file_name(spec)}-{c.seed}",
-                pure=False,
-            ): spec
-            for spec in todo
-        }
-        try:
-            for future in as_completed(futures):
-                folder.record(futures[future], future.result())
-                finished += 1
-                report(finished, total)
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+    jobs = [(spec, c.minutes, c.seed, c.base) for spec in todo]
+    report(finished, total)
+    for i, result in (engine or Engine()).results_as_completed(study_individual, jobs):
+        folder.record(todo[i], result)
+        finished += 1
+        report(finished, total)
     table = folder.table()
     write_table(table, folder.path / TABLE)
     return table

@@ -8,6 +8,8 @@ individual's steps; it fits only linear models (milliseconds each), in this proc
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +19,13 @@ from stepcast.gait.control import GaitConfig
 from stepcast.predict.base import footstep_errors, unmirror
 from stepcast.predict.models import TermPredictor, target_values
 from stepcast.predict.validation import step_arrays
-from stepcast.report.population import LEARNED, StudyFolder, population_individual
+from stepcast.report.population import (
+    LEARNED,
+    StudyConfig,
+    StudyFolder,
+    population_individual,
+    run_study,
+)
 from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.kinematics import BodyPlan
 
@@ -504,3 +512,33 @@ def write_figures(folder: Path, table: pd.DataFrame, answers: dict[str, object])
     ax.set_ylabel("median per-step error [cm]")
     ax.set_title("footprint target: learning a new individual")
     save_figure(fig, folder / "figures" / "learning_curve.png")
+
+
+def study_population(
+    config: StudyConfig,
+    out: Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, object]:
+    """``stepcast population``: every individual of ``config`` as a task on the engine (resuming
+    the study folder ``out``), then the answers, figures and report. Returns the answers."""
+    from stepcast.atomic import atomic_file, write_json
+    from stepcast.engine import open_engine
+    from stepcast.report.document import markdown_to_html
+
+    folder = StudyFolder(out, config)
+    folder.check()  # before the cluster starts, and nothing written until it has
+    start = time.perf_counter()
+    with open_engine(workers, scheduler) as engine:
+        folder.open()
+        table = run_study(folder, engine, progress)
+    wall = time.perf_counter() - start
+    answers = analyse(folder)
+    write_figures(folder.path, table, answers)
+    write_json(folder.path / "answers.json", {"format": "stepcast-population-answers/1", **answers})
+    markdown = report_markdown(answers, config.to_dict(), wall)
+    for name, text in (("report.md", markdown), ("report.html", markdown_to_html(markdown))):
+        with atomic_file(folder.path / name) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+    return {**answers, "wall_s": wall}

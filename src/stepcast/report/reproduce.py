@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import os
+import functools
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,17 +22,14 @@ from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 from stepcast.atomic import atomic_directory, write_json, write_table
+from stepcast.engine import Engine, open_engine
 from stepcast.errors import InvalidConfigError
 from stepcast.gait.control import GaitConfig
-from stepcast.plan.footstep_model import FEEDBACK_COMMAND_LIMIT
-from stepcast.pool import results, worker_pool
-from stepcast.predict.base import Predictor
 from stepcast.predict.fit import FittedModel, fit_predictor
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.predict.validation import (
     BASELINE_PREDICTORS,
     PREDICTORS,
-    Errors,
     evaluate,
     make_predictors,
     usable_steps,
@@ -49,146 +45,22 @@ from stepcast.report.experiments import (
     residual_correlations,
     step_sizes,
 )
+from stepcast.report.results import (
+    _FEEDBACK_CONFIG,
+    FEEDBACK_SUFFIX,
+    METRICS_FORMAT,
+    PLANNING_MODEL,
+    Experiments,
+    Feedback,
+    Imported,
+    Planning,
+    ReproduceConfig,
+    Results,
+)
 from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.individuals import Individual
 from stepcast.robot.kinematics import BodyPlan
 from stepcast.sim.robots import load_robot
-
-METRICS_FORMAT = "stepcast-metrics/1"
-#: The learned model the planners use, for the target they need (the closed loop steps from where
-#: each foot landed): the best shipped model for dead reckoning (docs/predictors.md).
-PLANNING_MODEL = ("hybrid", "footprint")
-#: Fields of ``ReproduceConfig`` that ``metrics["config"]`` leaves out (``metrics["feedback"]``).
-_FEEDBACK_CONFIG = ("feedback", "feedback_command_limit")
-FEEDBACK_SUFFIX = "feedback"  # sessions and models with feedback: ``<robot>-feedback-...``
-
-
-def available_cores() -> int:
-    """The cores this process may run on (its CPU affinity, else the machine's count)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-@dataclass(frozen=True)
-class ReproduceConfig:
-    minutes: float = 5.0  # simulated walking per robot [min]
-    seed: int = 1
-    robots: tuple[str, ...] = ("ariane", "conny")
-    transfer_steps: int = 500
-    learning_sizes: tuple[int, ...] = (20, 50, 100, 200, 500, 1000)
-    planning_targets: int = 100  # random targets per robot for the footstep planner
-    workers: int = dataclasses.field(default_factory=available_cores)  # processes to use
-    #: also walk every robot with trunk-attitude feedback (the shipped gains) and report it beside
-    #: the open loop; its settings are in ``metrics["feedback"]``, not in ``metrics["config"]``
-    feedback: bool = True
-    #: the planners' largest |g|_1 with feedback on (open loop: ``COMMAND_LIMIT``)
-    feedback_command_limit: float = FEEDBACK_COMMAND_LIMIT
-    #: robots nobody here designed, a second group with its own gait: the paper's experiments on
-    #: them (transfer between them included) and the planners on the first; skipped, with one
-    #: line, where their model file is not found (``sim.robots.find_op3``)
-    imported: tuple[str, ...] = ("op3", "op3:worn")
-
-    def __post_init__(self) -> None:
-        if not 0 < self.feedback_command_limit <= 3:
-            raise InvalidConfigError(
-                f"feedback_command_limit={self.feedback_command_limit}; valid: more than 0, at most 3"
-            )
-        if not 0 < self.minutes <= 60:
-            raise InvalidConfigError(f"minutes={self.minutes}; valid: more than 0, at most 60")
-        if len(self.robots) < 1:
-            raise InvalidConfigError("reproduce needs at least one robot")
-        if not isinstance(self.workers, int) or self.workers < 1:
-            raise InvalidConfigError(f"workers={self.workers!r}; valid: a whole number from 1")
-
-    @classmethod
-    def quick(cls, seed: int = 1) -> ReproduceConfig:
-        return cls(
-            minutes=0.6,
-            seed=seed,
-            transfer_steps=100,
-            learning_sizes=(20, 50, 100),
-            planning_targets=6,
-        )
-
-
-@dataclass(frozen=True)
-class Experiments:
-    """The paper's experiments on the usable steps of every robot."""
-
-    table: list[dict[str, object]]  # rows of the paper's table (``experiments.paper_table``)
-    correlations: dict[str, dict[str, float]]  # paper Table 1
-    models: dict[str, dict[str, float]]  # the lines against richer models
-    learning_curve: dict[int, dict[str, float]]
-    drift_5s: dict[str, dict[str, float]]
-    step_size: dict[str, float]
-    sizes: NDArray[np.float64]  # per step [m], for the figures
-    errors: dict[str, Errors]  # per step, of predictors fitted on all the steps
-    predictors: dict[str, Predictor]  # those predictors
-    #: the paper table's rows with the calibrated kinematic baseline and the richer models
-    baseline_table: list[dict[str, object]] = dataclasses.field(default_factory=list)
-    #: paper Table 1 from residuals of models fitted on the other time blocks
-    correlations_held_out: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
-    #: per robot, model/target, horizon: cross-validated drift (``experiments.dead_reckoning``)
-    dead_reckoning: dict[str, dict] = dataclasses.field(default_factory=dict)
-    #: per robot: what limits the drift of the footprint models (``experiments.drift_limits``)
-    drift_limits: dict[str, dict] = dataclasses.field(default_factory=dict)
-
-    def metrics(self) -> dict[str, object]:
-        return {
-            "table": self.table,
-            "correlations": self.correlations,
-            "models": self.models,
-            "learning_curve": self.learning_curve,
-            "drift_5s": self.drift_5s,
-            "step_size": self.step_size,
-            "correlations_held_out": self.correlations_held_out,
-            "baseline_table": self.baseline_table,
-            "dead_reckoning": self.dead_reckoning,
-            "drift_limits": self.drift_limits,
-        }
-
-
-@dataclass(frozen=True)
-class Planning:
-    summary: dict[str, dict[str, dict[str, object]]]  # ``planning.summarise_planning``
-    rows: list[dict[str, object]]  # one per walk
-
-
-@dataclass(frozen=True)
-class Feedback:
-    """The robots walked with trunk-attitude feedback beside the open loop (``metrics["feedback"]``)."""
-
-    metrics: dict[str, object]
-    steps: pd.DataFrame  # the usable steps with feedback on
-    planning: Planning  # the planners with feedback on
-
-
-@dataclass(frozen=True)
-class Results:
-    """Everything one run of ``reproduce`` found; ``metrics`` is what ``metrics.json`` holds."""
-
-    config: ReproduceConfig
-    metrics: dict[str, object]
-    steps: pd.DataFrame  # the usable steps
-    gaits: dict[str, GaitConfig]
-    experiments: Experiments
-    planning: Planning
-    times: dict[str, float]  # [s] per stage
-    feedback: Feedback | None = None  # with ``config.feedback``
-    imported: Imported | None = None  # with ``config.imported`` and their model found
-
-
-@dataclass(frozen=True)
-class Imported:
-    """The robots nobody here designed, as their own group (``metrics["imported"]``)."""
-
-    metrics: dict[str, object]
-    steps: pd.DataFrame
-    gaits: dict[str, GaitConfig]
-    experiments: Experiments
-    planning: Planning
 
 
 class _Stages:
@@ -207,16 +79,11 @@ class _Stages:
         return result
 
 
-def with_feedback(individual: Individual) -> Individual:
-    """The individual walking with the shipped trunk-attitude feedback."""
-    return dataclasses.replace(individual, gait=individual.gait.with_feedback())
-
-
 def _simulate_one(robot: str, minutes: float, seed: int, out: str, feedback: bool) -> str:
     from stepcast.sim.session import walk_session
 
     individual = load_robot(robot)
-    walk_session(with_feedback(individual) if feedback else individual, minutes, seed, Path(out))
+    walk_session(individual.with_feedback() if feedback else individual, minutes, seed, Path(out))
     return out
 
 
@@ -226,30 +93,27 @@ def file_stem(robot: str) -> str:
 
 
 def simulate_sessions(
-    config: ReproduceConfig, folder: Path, imported: tuple[str, ...] = ()
+    config: ReproduceConfig,
+    folder: Path,
+    imported: tuple[str, ...] = (),
+    engine: Engine | None = None,
 ) -> tuple[list[Path], list[Path], list[Path]]:
     """One session per robot, one more with feedback (``config.feedback``), and one per
-    ``imported`` robot, in parallel processes; returns the open-loop, the feedback and the
+    ``imported`` robot, as tasks on ``engine``; returns the open-loop, the feedback and the
     imported robots' sessions."""
     jobs = [(robot, False, f"{robot}-{config.seed}") for robot in config.robots]
     if config.feedback:
         jobs += [(r, True, f"{r}-{FEEDBACK_SUFFIX}-{config.seed}") for r in config.robots]
     jobs += [(r, False, f"{file_stem(r)}-{config.seed}") for r in imported]
+    folder.mkdir()
     # the longest first, so that no worker is left with one at the end
     order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in imported, i))
-    with worker_pool(min(config.workers, len(jobs))) as pool:
-        futures = {
-            i: pool.submit(
-                _simulate_one,
-                jobs[i][0],
-                config.minutes,
-                config.seed,
-                str(folder / jobs[i][2]),
-                jobs[i][1],
-            )
-            for i in order
-        }
-        done = dict(zip(order, results([futures[i] for i in order]), strict=True))
+    tasks = [
+        (jobs[i][0], config.minutes, config.seed, str(folder / jobs[i][2]), jobs[i][1])
+        for i in order
+    ]
+    found = (engine or Engine()).map(_simulate_one, tasks)
+    done = dict(zip(order, found, strict=True))
     paths = [Path(done[i]) for i in range(len(jobs))]
     n = len(config.robots)
     m = 2 * n if config.feedback else n
@@ -265,21 +129,17 @@ def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, float]]:
     return session_steps(Path(directory)), detection_report(Path(directory))
 
 
-def extract_sessions(directories: list[Path], workers: int = 1) -> Extracted:
-    """The steps of every session, and its step detection against ground truth; the sessions in
-    ``workers`` processes (the same tables for any number)."""
-    return extract_groups([directories], workers)[0]
+def extract_sessions(directories: list[Path], engine: Engine | None = None) -> Extracted:
+    """The steps of every session, and its step detection against ground truth; a task per
+    session (the same tables on any engine)."""
+    return extract_groups([directories], engine)[0]
 
 
-def extract_groups(groups: list[list[Path]], workers: int = 1) -> list[Extracted]:
-    """``extract_sessions`` of each group of sessions, all of them in one pool of ``workers``
-    processes; a table per group (their columns may differ: feedback steps have more)."""
+def extract_groups(groups: list[list[Path]], engine: Engine | None = None) -> list[Extracted]:
+    """``extract_sessions`` of each group of sessions, all of them as tasks on ``engine`` at
+    once; a table per group (their columns may differ: feedback steps have more)."""
     flat = [d for group in groups for d in group]
-    if workers > 1 and len(flat) > 1:
-        with worker_pool(min(workers, len(flat))) as pool:
-            found = results([pool.submit(_extract_one, str(d)) for d in flat])
-    else:
-        found = [_extract_one(str(d)) for d in flat]
+    found = (engine or Engine()).map(_extract_one, [(str(d),) for d in flat])
     out, at = [], 0
     for group in groups:
         mine, at = found[at : at + len(group)], at + len(group)
@@ -291,45 +151,88 @@ def extract_groups(groups: list[list[Path]], workers: int = 1) -> list[Extracted
     return out
 
 
+def _call(work: Callable[..., object], *args: object, **kwargs: object) -> object:
+    """A task: ``work(*args, **kwargs)``."""
+    return work(*args, **kwargs)
+
+
+def _drawn_experiments(
+    steps: pd.DataFrame,
+    gaits: dict[str, GaitConfig],
+    config: ReproduceConfig,
+    rng: np.random.Generator,
+    dims: BodyPlan,
+    same_config: bool,
+) -> tuple[list, dict, dict]:
+    """The experiments that draw their folds from ``rng``, one after another (one task): the
+    paper's table, the richer models, the learning curve."""
+    pooled_gait = gaits[config.robots[0]]
+    table = paper_table(steps, gaits, rng, config.transfer_steps, dims=dims) if same_config else []
+    models = model_comparison(steps, pooled_gait, rng)
+    curve = learning_curve(steps, pooled_gait, list(config.learning_sizes), rng)
+    return table, models, curve
+
+
+def _in_sample(
+    steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan
+) -> tuple[NDArray[np.float64], dict, dict, dict]:
+    """Step sizes, and every predictor fitted on all the steps with its errors and 5-s drift."""
+    sizes = step_sizes(steps, gait, dims)
+    predictors = make_predictors(steps, gait, dims=dims)
+    return sizes, predictors, evaluate(predictors, steps), drift(steps, predictors)
+
+
 def run_experiments(
     steps: pd.DataFrame,
     gaits: dict[str, GaitConfig],
     config: ReproduceConfig,
-    rng,
+    rng: np.random.Generator,
     dims: BodyPlan = NOMINAL,
+    engine: Engine | None = None,
 ) -> Experiments:
     """The paper's table, Table 1, richer models, learning curve, drift and step sizes, for
-    robots of one nominal body ``dims``."""
+    robots of one nominal body ``dims``: independent experiments as tasks on ``engine``."""
+    engine = engine or Engine()
     pooled_gait = gaits[config.robots[0]]
     same_config = len({gaits[r] for r in config.robots}) == 1
-    sizes = step_sizes(steps, pooled_gait, dims)
-    predictors = make_predictors(steps, pooled_gait, dims=dims)
-    errs = evaluate(predictors, steps)
     same_folds = copy.deepcopy(rng)  # the baseline table's random folds are the paper table's
-    table = paper_table(steps, gaits, rng, config.transfer_steps, dims=dims) if same_config else []
-    baselines = (
-        paper_table(
-            steps,
-            gaits,
-            same_folds,
-            config.transfer_steps,
-            names=BASELINE_PREDICTORS,
-            dims=dims,
+    shared = engine.share(steps)
+    by_time = steps.sort_values(["robot", "session", "time"], kind="stable").reset_index(drop=True)
+    jobs = [
+        (_drawn_experiments, shared, gaits, config, rng, dims, same_config),
+        (_in_sample, shared, pooled_gait, dims),
+        (paper_step_sizes, shared, pooled_gait, dims),
+        (residual_correlations, shared, pooled_gait),
+        (functools.partial(residual_correlations, held_out=True), by_time, pooled_gait),
+        (dead_reckoning, shared, gaits, dims),
+    ]
+    if same_config:
+        jobs.append(
+            (
+                functools.partial(paper_table, names=BASELINE_PREDICTORS, dims=dims),
+                shared,
+                gaits,
+                same_folds,
+                config.transfer_steps,
+            )
         )
-        if same_config
-        else []
-    )
-    correlations = residual_correlations(steps, pooled_gait)
-    models = model_comparison(steps, pooled_gait, rng)
-    curve = learning_curve(steps, pooled_gait, list(config.learning_sizes), rng)
+    jobs += [
+        (drift_limits, steps[steps["robot"] == robot], gaits[robot], dims)
+        for robot in config.robots
+    ]
+    found = engine.map(_call, jobs)
+    (table, models, curve), (sizes, predictors, errs, drift_5s), paper_sizes = found[:3]
+    correlations, held_out, reckoning = found[3:6]
+    baselines = found[6] if same_config else []
+    limits = found[len(found) - len(config.robots) :]
     return Experiments(
         table=table,
         correlations=correlations,
         models=models,
         learning_curve=curve,
-        drift_5s=drift(steps, predictors),
+        drift_5s=drift_5s,
         step_size={
-            **paper_step_sizes(steps, pooled_gait, dims),
+            **paper_sizes,
             "mean_cm": float(100 * sizes.mean()),
             **{
                 f"{name}_error_share": float(errs[name][0].mean() / sizes.mean())
@@ -340,21 +243,17 @@ def run_experiments(
         errors=errs,
         predictors=predictors,
         baseline_table=baselines,
-        correlations_held_out=residual_correlations(
-            steps.sort_values(["robot", "session", "time"], kind="stable").reset_index(drop=True),
-            pooled_gait,
-            held_out=True,
-        ),
-        dead_reckoning=dead_reckoning(steps, gaits, dims),
-        drift_limits={
-            robot: drift_limits(steps[steps["robot"] == robot], gaits[robot], dims)
-            for robot in config.robots
-        },
+        correlations_held_out=held_out,
+        dead_reckoning=reckoning,
+        drift_limits=dict(zip(config.robots, limits, strict=True)),
     )
 
 
 def run_planning(
-    models: dict[str, FittedModel], gaits: dict[str, GaitConfig], config: ReproduceConfig
+    models: dict[str, FittedModel],
+    gaits: dict[str, GaitConfig],
+    config: ReproduceConfig,
+    engine: Engine | None = None,
 ) -> Planning:
     """The planners with each robot's learned footprint model (``PLANNING_MODEL``) and the
     kinematic model, and the naive controller, on the same random targets."""
@@ -364,7 +263,7 @@ def run_planning(
         robot: {"learned": model.predictor, "kinematic": KinematicPredictor(gaits[robot])}
         for robot, model in models.items()
     }
-    rows = evaluate_planning(predictors, config.planning_targets, config.seed, config.workers)
+    rows = evaluate_planning(predictors, config.planning_targets, config.seed, engine)
     return Planning(summarise_planning(rows), rows)
 
 
@@ -385,6 +284,7 @@ def run_feedback(
     individuals: dict[str, Individual],
     config: ReproduceConfig,
     models_folder: Path,
+    engine: Engine | None = None,
 ) -> Feedback:
     """Open loop and feedback side by side, per robot: falls, every predictor's per-step error
     and 5-s drift, which feedback inputs matter, and the planners walked with feedback on (their
@@ -392,7 +292,7 @@ def run_feedback(
     from stepcast.report.feedback import compare_predictors, feedback_inputs
     from stepcast.report.planning import evaluate_planning, summarise_planning
 
-    walkers = {robot: with_feedback(ind) for robot, ind in individuals.items()}
+    walkers = {robot: ind.with_feedback() for robot, ind in individuals.items()}
     per_robot: dict[str, object] = {}
     for robot, open_dir, fb_dir in zip(config.robots, *sessions, strict=True):
         mine_open = open_steps[open_steps["robot"] == robot]
@@ -421,7 +321,7 @@ def run_feedback(
         predictors,
         config.planning_targets,
         config.seed,
-        config.workers,
+        engine,
         individuals=walkers,
         methods=PLANNERS,
         command_limit=config.feedback_command_limit,
@@ -453,6 +353,7 @@ def run_imported(
     config: ReproduceConfig,
     out: Path,
     extracted: Extracted | None = None,
+    engine: Engine | None = None,
 ) -> Imported:
     """The paper's experiments on the imported robots (one gait between them, so the transfer
     between them is measured as between ariane and conny), their models in ``out/models``
@@ -468,7 +369,7 @@ def run_imported(
             f"imported robots {', '.join(robots)}: the group needs one nominal body (one model file)"
         )
     gaits = {r: ind.gait for r, ind in individuals.items()}
-    all_steps, detection = extracted or extract_sessions(directories, config.workers)
+    all_steps, detection = extracted or extract_sessions(directories, engine)
     write_table(all_steps, out / "steps-imported.parquet")
     steps = usable_steps(all_steps)
     group = dataclasses.replace(config, robots=robots)
@@ -483,14 +384,14 @@ def run_imported(
             "kinematic": KinematicPredictor(individual.gait, individual.dimensions),
         }
     experiments = run_experiments(
-        steps, gaits, group, np.random.default_rng([config.seed, 2]), bodies.pop()
+        steps, gaits, group, np.random.default_rng([config.seed, 2]), bodies.pop(), engine
     )
     planned = robots[0]  # the first, the nominal OP3: the planners need a walk that stays up
     rows = evaluate_planning(
         {planned: predictors[planned]},
         config.planning_targets,
         config.seed,
-        config.workers,
+        engine,
         individuals={planned: individuals[planned]},
         methods=PLANNERS,  # the naive controller's walks are the longest, and the time is short
     )
@@ -524,108 +425,113 @@ def _jsonable(value: object) -> object:
     return value
 
 
+def _fit_models(
+    steps: pd.DataFrame, individuals: dict[str, Individual], folder: Path, model: str, target: str
+) -> dict[str, FittedModel]:
+    """Each robot's ``model`` for ``target`` fitted on ``steps``, saved in ``folder``
+    (``<robot>.json`` for the paper's lines, else ``<robot>-<target>.json``)."""
+    folder.mkdir(exist_ok=True)
+    name = (
+        "{robot}.json" if (model, target) == ("lines", "paper") else "{robot}-" + target + ".json"
+    )
+    models = {}
+    for robot, individual in individuals.items():
+        models[robot] = fit_predictor(steps, individual, model=model, target=target)
+        models[robot].save(folder / name.format(robot=robot))
+    return models
+
+
+def _metrics(
+    config: ReproduceConfig,
+    extracted: Extracted,
+    steps: pd.DataFrame,
+    experiments: Experiments,
+    planning: Planning,
+    feedback: Feedback | None,
+    imported: Imported | None,
+) -> dict[str, object]:
+    """``metrics.json`` (``docs/metrics.md``)."""
+    from stepcast import __version__
+
+    all_steps, detection = extracted
+    return _jsonable(
+        {
+            "format": METRICS_FORMAT,
+            "config": {
+                k: v for k, v in dataclasses.asdict(config).items() if k not in _FEEDBACK_CONFIG
+            },
+            "stepcast": __version__,
+            "steps": step_counts(all_steps, steps, config.robots),
+            "detection": detection,
+            **experiments.metrics(),
+            "planning": {"summary": planning.summary},
+            **({"feedback": feedback.metrics} if feedback is not None else {}),
+            **({"imported": imported.metrics} if imported else {}),
+        }
+    )
+
+
 def reproduce(
     out: Path,
     config: ReproduceConfig | None = None,
     report: Callable[[str, str], None] | None = None,
+    engine: Engine | None = None,
 ) -> Results:
-    """Run every stage and write the results directory ``out``; returns what it found."""
-    from stepcast import __version__
+    """Run every stage and write the results directory ``out``; returns what it found. The
+    parallel stages run on ``engine`` (a local cluster of every core when None)."""
     from stepcast.report.document import write_figures, write_report
 
     config = config or ReproduceConfig()
+    if engine is None:
+        with open_engine() as engine:
+            return reproduce(out, config, report, engine)
     imported = imported_robots(config)
     individuals: dict[str, Individual] = {r: load_robot(r) for r in config.robots}
     gaits = {robot: ind.gait for robot, ind in individuals.items()}
     stages = _Stages(report)
     total_start = time.perf_counter()
-    # one thread per process for BLAS and OpenMP (scikit-learn's trees): the work is spread over
-    # processes, and on these small problems a thread pool cost 2.6 x the time of one thread
-    # (same numbers) and kept an interrupt waiting while its threads spun on a loaded machine
+    # one thread for BLAS and OpenMP here too (scikit-learn's trees): on these small problems a
+    # thread pool cost 2.6 x the time of one thread, with the same numbers
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
-        (tmp / "sessions").mkdir()
         sessions = stages.run(
-            "simulate", lambda: simulate_sessions(config, tmp / "sessions", imported)
+            "simulate", lambda: simulate_sessions(config, tmp / "sessions", imported, engine)
         )
-        # every session's steps in one pool: each on one core, they took 17-30 s one by one
-        extracted = stages.run("steps", lambda: extract_groups(list(sessions), config.workers))
-        all_steps, detection = extracted[0]
-        write_table(all_steps, tmp / "steps.parquet")
-        steps = usable_steps(all_steps)
-        feedback_steps = None
-        if config.feedback:
-            all_fb, detection_fb = extracted[1]
-            write_table(all_fb, tmp / "steps-feedback.parquet")
-            feedback_steps = usable_steps(all_fb)
+        extracted = stages.run("steps", lambda: extract_groups(list(sessions), engine))
+        write_table(extracted[0][0], tmp / "steps.parquet")
+        steps = usable_steps(extracted[0][0])
+        stages.run("fit", lambda: _fit_models(steps, individuals, tmp / "models", "lines", "paper"))
+        footprint = stages.run(
+            "fit footprint",
+            lambda: _fit_models(steps, individuals, tmp / "models", *PLANNING_MODEL),
+        )
         rng = np.random.default_rng(config.seed)
-
-        def fit() -> dict[str, FittedModel]:
-            (tmp / "models").mkdir()
-            models = {robot: fit_predictor(steps, individuals[robot]) for robot in config.robots}
-            for robot, model in models.items():
-                model.save(tmp / "models" / f"{robot}.json")
-            return models
-
-        def fit_footprint() -> dict[str, FittedModel]:
-            model, target = PLANNING_MODEL
-            models = {
-                robot: fit_predictor(steps, individuals[robot], model=model, target=target)
-                for robot in config.robots
-            }
-            for robot, fitted in models.items():
-                fitted.save(tmp / "models" / f"{robot}-{target}.json")
-            return models
-
-        stages.run("fit", fit)
-        footprint_models = stages.run("fit footprint", fit_footprint)
-        experiments = stages.run("experiments", lambda: run_experiments(steps, gaits, config, rng))
-        planning = stages.run("planning", lambda: run_planning(footprint_models, gaits, config))
+        experiments = stages.run(
+            "experiments", lambda: run_experiments(steps, gaits, config, rng, engine=engine)
+        )
+        planning = stages.run("planning", lambda: run_planning(footprint, gaits, config, engine))
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
-        imported_metrics = None
+        found = None
         if imported:
-            imported_metrics = stages.run(
+            found = stages.run(
                 "imported robots",
-                lambda: run_imported(imported, sessions[2], config, tmp, extracted[2]),
+                lambda: run_imported(imported, sessions[2], config, tmp, extracted[2], engine),
             )
         feedback = None
-        if feedback_steps is not None:
+        if config.feedback:
+            write_table(extracted[1][0], tmp / "steps-feedback.parquet")
+            feedback_steps = usable_steps(extracted[1][0])
             feedback = stages.run(
                 "feedback",
                 lambda: run_feedback(
-                    steps, feedback_steps, sessions[:2], individuals, config, tmp / "models"
+                    steps, feedback_steps, sessions[:2], individuals, config, tmp / "models", engine
                 ),
             )
-            feedback.metrics["detection"] = detection_fb
+            feedback.metrics["detection"] = extracted[1][1]
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
-        metrics = _jsonable(
-            {
-                "format": METRICS_FORMAT,
-                # the figures are the same for any number of workers, so it is not recorded
-                "config": {
-                    k: v
-                    for k, v in dataclasses.asdict(config).items()
-                    if k != "workers" and k not in _FEEDBACK_CONFIG
-                },
-                "stepcast": __version__,
-                "steps": step_counts(all_steps, steps, config.robots),
-                "detection": detection,
-                **experiments.metrics(),
-                "planning": {"summary": planning.summary},
-                **({"feedback": feedback.metrics} if feedback is not None else {}),
-                **({"imported": imported_metrics.metrics} if imported_metrics else {}),
-            }
-        )
+        metrics = _metrics(config, extracted[0], steps, experiments, planning, feedback, found)
         write_json(tmp / "metrics.json", metrics)
         results = Results(
-            config,
-            metrics,
-            steps,
-            gaits,
-            experiments,
-            planning,
-            stages.times,
-            feedback,
-            imported_metrics,
+            config, metrics, steps, gaits, experiments, planning, stages.times, feedback, found
         )
         stages.run("figures", lambda: write_figures(tmp / "figures", results))
         stages.times["total"] = time.perf_counter() - total_start

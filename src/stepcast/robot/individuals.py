@@ -153,6 +153,10 @@ class Individual:
             data["source"] = self.source.to_dict()
         return data
 
+    def with_feedback(self) -> Individual:
+        """This individual walking with the shipped trunk-attitude feedback."""
+        return dataclasses.replace(self, gait=self.gait.with_feedback())
+
     @classmethod
     def from_dict(cls, data: dict) -> Individual:
         """The individual that ``to_dict`` wrote (a session's metadata holds one)."""

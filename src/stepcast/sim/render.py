@@ -142,3 +142,32 @@ def _write_png(frame: NDArray[np.uint8], out: Path) -> Path:
     with atomic_file(Path(out)) as tmp:
         Image.fromarray(frame).save(tmp, format="PNG", pnginfo=info)
     return Path(out)
+
+
+def render(
+    out: Path,
+    robot: str = "ariane",
+    session: Path | None = None,
+    seconds: float | None = None,
+    command: tuple[float, float, float] = (0.6, 0.0, 0.0),
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """``stepcast render``: a session animated (``render_session``; ``out`` a GIF or MP4), or
+    ``robot`` pictured walking (``render_picture``; ``out`` a PNG)."""
+    from stepcast.sim.robots import load_robot
+    from stepcast.sim.session import read_metadata
+
+    suffix = Path(out).suffix.lower()
+    if session is not None:
+        if suffix not in (".gif", ".mp4"):
+            raise RenderError(
+                f"--out {str(out)!r}: a session is animated as GIF or MP4; name it *.gif or *.mp4"
+            )
+        read_metadata(session)  # before any progress: a missing session is one line
+        return render_session(session, out, seconds=seconds or 10.0, progress=progress)
+    if suffix != ".png":
+        raise RenderError(
+            f"--out {str(out)!r}: a picture is PNG; name it *.png (or animate a session with "
+            "--session)"
+        )
+    return render_picture(load_robot(robot), out, command=command, seconds=seconds or 3.0)

@@ -412,3 +412,63 @@ def detection_report(directory: Path, detector: StepDetector | None = None) -> d
         "yaw_median": float(np.median(yaw)),
         "yaw_p95": float(np.percentile(yaw, 95)),
     }
+
+
+def steps_of(
+    inputs: list[Path],
+    detector: StepDetector | None = None,
+    groups: Path | None = None,
+    gait_log: Path | None = None,
+    gait_map: Path | None = None,
+    clock_offset: float | str | None = None,
+    robot: str | None = None,
+) -> pd.DataFrame:
+    """The steps table of session directories, or of one C3D recording (``recording_steps``,
+    with ``robot``'s gait for the leg angles), checked: each input once, a C3D file alone, the
+    options that belong to a C3D file only with one.
+
+    Raises:
+        StepcastError: the inputs break a rule above, or hold no step.
+    """
+    from stepcast.mocap.steps import recording_steps
+    from stepcast.sim.robots import load_robot
+
+    seen: dict[Path, Path] = {}
+    for given in inputs:
+        if given.resolve() in seen:
+            raise InvalidConfigError(
+                f"input {str(given)!r} is given twice (as {str(seen[given.resolve()])!r}); its "
+                "steps would count twice"
+            )
+        seen[given.resolve()] = given
+    files = [p for p in inputs if p.suffix.lower() == ".c3d"]
+    if files and len(inputs) > 1:
+        raise InvalidConfigError("give one C3D file, or any number of session directories")
+    if not files and (groups or gait_log or gait_map):
+        raise InvalidConfigError(
+            "--groups, --gait-log and --gait-map go with a C3D file, not session directories"
+        )
+    if (gait_map or clock_offset is not None) and not gait_log:
+        raise InvalidConfigError("--gait-map and --clock-offset need the --gait-log they are about")
+    if files:
+        gait = load_robot(robot).gait if robot else None
+        parts = [
+            recording_steps(
+                files[0], groups, gait_log, gait, detector, robot or "", gait_map, clock_offset
+            )
+        ]
+    else:
+        parts = [session_steps(d, detector) for d in inputs]
+    steps = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
+    steps.attrs.update(
+        {
+            k: sum(p.attrs.get(k, 0) for p in parts)
+            for k in ("implausible_samples", "rejected_footsteps")
+        }
+    )
+    if not len(steps):
+        raise RecordingError(
+            f"no steps detected in {', '.join(str(p) for p in inputs)}: nothing to write "
+            "(are the detector settings sensible? see 'stepcast steps --help')"
+        )
+    return steps

@@ -1,0 +1,176 @@
+"""The one engine for parallel work: tasks on a Dask client (DESIGN 8).
+
+Every parallel stage (sessions, step extraction, experiments, planned walks, population builds)
+hands its work to an ``Engine`` as plain function calls with their arguments. By default the
+engine is a ``LocalCluster`` of single-threaded worker processes on this machine; given a
+scheduler's address it uses that cluster; with one local worker it runs the tasks here, one after
+another, with no cluster at all (the same results: every task seeds itself).
+
+Stopping: the engine is a context manager. On leaving it normally the cluster is shut down; on an
+exception (Ctrl-C, SIGTERM raised as ``KeyboardInterrupt`` by the CLI, an error) the local
+cluster's processes are killed at once, so that none outlives the job
+(``tests/test_signals.py``), and Dask's scratch folder, a temporary folder of ours, is removed.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from stepcast.errors import StepcastError
+
+#: environment of the local workers: one thread each for BLAS and OpenMP (the work is spread over
+#: processes; on these small problems a thread pool cost 2.6 x the time of one thread)
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, else the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class Engine:
+    """Runs tasks: on ``client`` (a ``dask.distributed.Client``), or here when it is None."""
+
+    def __init__(self, client: Any | None = None) -> None:
+        self.client = client
+
+    @property
+    def workers(self) -> int:
+        """How many tasks run at once."""
+        if self.client is None:
+            return 1
+        return max(1, sum(self.client.nthreads().values()))
+
+    def share(self, value: object) -> object:
+        """``value`` sent once to every worker (``Client.scatter``); pass what this returns as a
+        task's argument in its place. Here, ``value`` itself."""
+        if self.client is None:
+            return value
+        return self.client.scatter(value, broadcast=True, hash=False)
+
+    def results_as_completed(
+        self, work: Callable[..., object], jobs: Sequence[tuple]
+    ) -> Iterator[tuple[int, Any]]:
+        """``(i, work(*jobs[i]))`` for each job, as tasks, in the order they finish (here: in the
+        jobs' order). A task's exception is raised here, the other tasks cancelled."""
+        if self.client is None:
+            for i, job in enumerate(jobs):
+                yield i, work(*job)
+            return
+        from dask.distributed import as_completed
+
+        futures = {self.client.submit(work, *job, pure=False): i for i, job in enumerate(jobs)}
+        try:
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        finally:  # an error, an interrupt, or a caller that stopped early
+            self.client.cancel(list(futures))
+
+    def map(
+        self,
+        work: Callable[..., object],
+        jobs: Sequence[tuple],
+        progress: Callable[[int, int], None] | None = None,
+    ) -> list[Any]:
+        """``[work(*job) for job in jobs]``, as tasks; ``progress(done, total)`` as they finish."""
+        out: list[Any] = [None] * len(jobs)
+        if progress is not None:
+            progress(0, len(jobs))
+        for done, (i, result) in enumerate(self.results_as_completed(work, jobs), start=1):
+            out[i] = result
+            if progress is not None:
+                progress(done, len(jobs))
+        return out
+
+
+def _quiet_dask() -> None:
+    # a cluster shut down on an interrupt logs closed connections; they are expected
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _children() -> set[int]:
+    import psutil
+
+    return {p.pid for p in psutil.Process().children(recursive=True)}
+
+
+def _kill_children(before: set[int]) -> None:
+    """Kill the processes this one started since ``before`` (the cluster's nannies and workers),
+    and theirs."""
+    import psutil
+
+    children = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
+    for child in children:
+        try:
+            child.kill()
+        except psutil.NoSuchProcess:
+            pass
+    psutil.wait_procs(children, timeout=2.0)
+
+
+@contextmanager
+def open_engine(workers: int | None = None, scheduler: str | None = None) -> Iterator[Engine]:
+    """An ``Engine``: of the running scheduler at ``scheduler`` (``tcp://host:8786``), else of a
+    local cluster of ``workers`` single-threaded processes (default: every core); one local
+    worker runs the tasks in this process.
+
+    Raises:
+        StepcastError: ``workers`` with ``scheduler``, or the scheduler cannot be reached.
+    """
+    if scheduler is not None and workers is not None:
+        raise StepcastError("--workers sizes the local cluster; a --scheduler has its own workers")
+    workers = available_cores() if workers is None else workers
+    if scheduler is None and workers <= 1:
+        yield Engine(None)
+        return
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    _quiet_dask()
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            raise StepcastError(
+                f"cannot reach the Dask scheduler at {scheduler!r} ({type(exc).__name__}); start "
+                "one with 'dask scheduler' and give its address, e.g. tcp://host:8786 "
+                "(docs/population.md)"
+            ) from None
+        try:
+            yield Engine(client)
+        finally:
+            client.close()
+        return
+    scratch = tempfile.mkdtemp(prefix="stepcast-dask-")
+    cluster = client = None
+    before = _children()
+    try:
+        with dask.config.set({"distributed.worker.daemon": False}):
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+                local_directory=scratch,
+                env=WORKER_ENV,
+            )
+        client = Client(cluster)
+        yield Engine(client)
+        client.close()
+        cluster.close()
+    except BaseException:
+        _kill_children(before)  # at once: a graceful close waits for running tasks
+        raise
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
