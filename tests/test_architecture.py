@@ -60,3 +60,18 @@ def test_public_api_is_lazy_and_complete():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.stdout.strip() == "ok", result.stderr
+
+
+def test_no_import_cycle():
+    """No module imports, directly or through others, a module that imports it (deferred imports
+    count: grimp reads every import statement)."""
+    import grimp
+
+    graph = grimp.build_graph("stepcast")
+    cycles = sorted(
+        (a, b)
+        for a in graph.modules
+        for b in graph.find_modules_directly_imported_by(a)
+        if a < b and graph.chain_exists(importer=b, imported=a)
+    )
+    assert cycles == []

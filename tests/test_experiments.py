@@ -138,9 +138,10 @@ def test_planning_evaluation_rows_and_summary(quick_results):
     """Every method walks the same targets; hits follow the errors; the summary counts the rows."""
     out, metrics = quick_results
     rows = pd.read_parquet(out / "planning.parquet")
-    assert len(rows) == 2 * 3 * 6  # robots x methods x targets
+    targets = ReproduceConfig.quick().planning_targets
+    assert len(rows) == 2 * 3 * targets  # robots x methods x targets
     for _, walks in rows.groupby(["robot", "method"]):
-        assert sorted(walks["target"]) == list(range(6))
+        assert sorted(walks["target"]) == list(range(targets))
     for _, walks in rows.groupby(["robot", "target"]):
         assert walks["leg"].nunique() == 1  # the same target foot for every method
     assert all(r.hit == is_hit(r.position_error, r.yaw_error) for r in rows.itertuples(index=False))
@@ -168,7 +169,9 @@ def test_feedback_beside_the_open_loop(quick_results):
         log = pd.read_parquet(out / "sessions" / f"{robot}-feedback-3" / "session.gait.parquet")
         assert {"imu_pitch", "fb_foot_pitch"} <= set(log.columns)
     rows = pd.read_parquet(out / "planning-feedback.parquet")
-    assert len(rows) == 2 * 2 * 6  # robots x planners x targets
+    assert (
+        len(rows) == 2 * 2 * ReproduceConfig.quick().planning_targets
+    )  # robots x planners x targets
     assert "## Trunk-attitude feedback beside the open loop" in (out / "report.md").read_text()
 
 
@@ -204,7 +207,9 @@ def test_the_op3_rows_beside_ariane_and_conny(quick_results):
         assert (out / "models" / f"{stem}-footprint.json").is_file()
     assert set(pd.read_parquet(out / "steps-imported.parquet")["robot"]) == {"op3", "op3:worn"}
     rows = pd.read_parquet(out / "planning-imported.parquet")
-    assert set(rows["robot"]) == {"op3"} and len(rows) == 2 * 6  # planners x targets
+    assert (
+        set(rows["robot"]) == {"op3"} and len(rows) == 2 * ReproduceConfig.quick().planning_targets
+    )
     report = (out / "report.md").read_text()
     assert "| **OP3** op3 | random |" in report
     assert "| **OP3** op3 | planner, learned model |" in report

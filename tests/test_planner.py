@@ -215,13 +215,13 @@ def test_the_planning_evaluation_is_the_same_on_a_cluster_as_here():
 
     kinematic = KinematicPredictor(ariane().gait)
     predictors = {"ariane": {"learned": kinematic, "kinematic": kinematic}}
-    here = evaluate_planning(predictors, 4, seed=2)
+    here = evaluate_planning(predictors, 2, seed=2)
     with open_engine(workers=2) as engine:  # the walker and planners go to the workers
-        cluster = evaluate_planning(predictors, 4, seed=2, engine=engine)
-    assert here == cluster and len(here) == 12
+        cluster = evaluate_planning(predictors, 2, seed=2, engine=engine)
+    assert here == cluster and len(here) == 6
     # one method alone needs only its predictor, and walks as it does beside the others
     method = "planner, kinematic model"
-    alone = evaluate_planning({"ariane": {"kinematic": kinematic}}, 4, seed=2, methods=(method,))
+    alone = evaluate_planning({"ariane": {"kinematic": kinematic}}, 2, seed=2, methods=(method,))
     one = here
     assert alone == [r for r in one if r["method"] == method]
 

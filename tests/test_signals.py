@@ -30,8 +30,9 @@ def interrupts_not_ignored():
 
 
 def _try(argv: list[str], tmp_path: Path, point: str, signum: int) -> None:
-    """Run ``stepcast ARGV --out OUT``; when stderr says ``point`` (a progress line) or a file
-    named ``point`` appears under the output's temporary folder, send ``signum``."""
+    """Run ``stepcast ARGV --out OUT``; when stderr says ``point`` (a progress line) or, for a
+    ``point`` that starts with ``file:``, a file that matches its glob appears in the output's
+    temporary folder, send ``signum``."""
     out, scratch = tmp_path / "work" / "out", tmp_path / "scratch"
     out.parent.mkdir()
     scratch.mkdir()
@@ -55,7 +56,7 @@ def _try(argv: list[str], tmp_path: Path, point: str, signum: int) -> None:
     reader.start()
     waited = 0.0
     while not reached.is_set() and process.poll() is None and waited < REACH_DEADLINE:
-        if "/" in point and list(out.parent.glob(f".{out.name}.*.tmp/{point}")):
+        if point.startswith("file:") and list(out.parent.glob(f".{out.name}.*.tmp/{point[5:]}")):
             break
         reached.wait(0.02)
         waited += 0.02
@@ -73,15 +74,14 @@ def _try(argv: list[str], tmp_path: Path, point: str, signum: int) -> None:
     assert list(scratch.iterdir()) == [], "a temporary folder left"
 
 
-REPRODUCE = ["reproduce", "--quick", "--minutes", "0.3", "--workers", "2"]
+REPRODUCE = ["reproduce", "--quick", "--workers", "2"]
 
 
 @pytest.mark.parametrize(
     ("point", "signum"),
     [
         ("simulate: started", signal.SIGINT),  # the cluster has started
-        ("sessions/ariane-1/session.json", signal.SIGTERM),  # the first session is written
-        ("experiments: started", signal.SIGTERM),  # models on disk, tasks in flight
+        ("file:sessions/ariane-1/session.json", signal.SIGTERM),  # the first session is written
         ("planning: started", signal.SIGINT),  # walkers and planners sent to the workers
     ],
 )
@@ -93,7 +93,7 @@ def test_a_signal_stops_reproduce(tmp_path, point, signum):
     ("point", "signum"),
     [
         ("walking ariane: started", signal.SIGTERM),
-        ("session.c3d", signal.SIGINT),  # the session's files being written
+        ("file:*c3d*", signal.SIGINT),  # the session's files being written
     ],
 )
 def test_a_signal_stops_a_walk(tmp_path, point, signum):

@@ -106,6 +106,8 @@ def _negative_values(argv: Sequence[str]) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Every subcommand's arguments. Long on purpose: one declaration per option, read top to
+    bottom, subcommand by subcommand."""
     parser = _Parser(prog="stepcast", description=__doc__)
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="subcommand", parser_class=_Parser)

@@ -29,6 +29,14 @@ from stepcast.errors import StepcastError
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
+#: Dask's sampling of every worker's stack (every 10 ms) and of the GIL (every 1 ms, where
+#: gilknocker is installed), off: the tasks here are long Python loops that hold the GIL
+QUIET_WORKERS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+}
+
+
 def available_cores() -> int:
     """The cores this process may run on (its CPU affinity, else the machine's count)."""
     try:
@@ -106,10 +114,13 @@ def _children() -> set[int]:
 
 def _kill_children(before: set[int]) -> None:
     """Kill the processes this one started since ``before`` (the cluster's nannies and workers),
-    and theirs."""
+    and theirs; not multiprocessing's resource tracker, which, killed, prints tracebacks as it is
+    started again (``tests/test_signals.py``)."""
     import psutil
+    from multiprocessing import resource_tracker
 
-    children = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
+    keep = before | {getattr(resource_tracker._resource_tracker, "_pid", None)}
+    children = [p for p in psutil.Process().children(recursive=True) if p.pid not in keep]
     for child in children:
         try:
             child.kill()
@@ -155,12 +166,12 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
     cluster = client = None
     before = _children()
     try:
-        with dask.config.set({"distributed.worker.daemon": False}):
+        with dask.config.set({**QUIET_WORKERS, "temporary-directory": scratch}):
             cluster = LocalCluster(
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # any free port: clusters side by side never clash
                 silence_logs=logging.CRITICAL,
                 local_directory=scratch,
                 env=WORKER_ENV,

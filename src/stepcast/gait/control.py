@@ -56,7 +56,7 @@ FEEDBACK_FIELDS: tuple[str, ...] = (
 #: ``feedback_command_l1_limit`` at this value or above: no envelope (|g|_1 <= 3 always).
 NO_COMMAND_ENVELOPE = 3.0
 #: The feedback stepcast ships (``GaitConfig.with_feedback``), tuned by measurement on the tuning
-#: seeds 101-108 (``benchmarks/feedback_tuning.py``, ``docs/gait.md``); the inward share and the
+#: seeds 101-108 (``tools/feedback_tuning.py``, ``docs/gait.md``); the inward share and the
 #: command envelope were chosen later on seeds 101-112 (5-minute sessions, both robots).
 TUNED_FEEDBACK: dict[str, float] = {
     "feedback_step_roll": -0.3019,

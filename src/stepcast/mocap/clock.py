@@ -93,6 +93,9 @@ def estimate_offset(steps: pd.DataFrame, log: pd.DataFrame, capture_rate: float)
     Raises:
         RecordingError: too few steps, no exchange in the log, or data that do not determine the
             offset (one line, with what was found).
+
+    Long on purpose: the coarse search, its refinement and the checks that refuse an ambiguous
+    alignment read best as one procedure.
     """
     frame = 1.0 / capture_rate
     steps = steps[np.isfinite(steps[["q_sagittal", "q_lateral", "q_yaw"]]).all(axis=1)]

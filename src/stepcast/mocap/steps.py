@@ -272,6 +272,9 @@ def pair_with_gait_log(
 
     Steps outside the gait log's time span are dropped; a log that does not overlap the steps at
     all is an error.
+
+    Long on purpose: one check per way a gait log can fail to pair, each with its own one-line
+    error, then the join.
     """
     missing = [c for c in GAIT_LOG_COLUMNS if c not in gait_log.columns]
     if missing:

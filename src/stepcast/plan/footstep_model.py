@@ -22,7 +22,7 @@ YAW_WEIGHT = 0.1  # [m/rad]: 1 rad of heading counts like 10 cm of position
 COMMAND_LIMIT = 0.6
 #: The same with the gait's trunk-attitude feedback on (``GaitConfig.feedback``): chosen by
 #: planned walks on targets of seed 3 (the report's are seed 1), both robots, caps 0.8-2.2
-#: (``benchmarks/planning_hits.py --feedback``, docs/planning.md).
+#: (``tools/planning_hits.py --feedback``, docs/planning.md).
 FEEDBACK_COMMAND_LIMIT = 1.3
 
 

@@ -17,7 +17,7 @@ from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS, step_ar
 from stepcast.report.planning import TARGET_DISTANCE
 
 if TYPE_CHECKING:
-    from stepcast.report.reproduce import Results
+    from stepcast.report.results import Results
 
 FIGURES = (
     ("fig8_fitted_lines.png", "Data and fitted lines, +-1 sigma (paper Fig. 8)"),
@@ -44,7 +44,10 @@ STYLE = (
 
 
 def write_figures(folder: Path, results: Results) -> None:
-    """Every figure of the report, as PNG files in ``folder`` (created)."""
+    """Every figure of the report, as PNG files in ``folder`` (created).
+
+    Long on purpose: the report's figures, one block each, in the report's order.
+    """
     import matplotlib.pyplot as plt
 
     from stepcast.report.figures import (
@@ -593,7 +596,11 @@ def _planning(m: dict, targets: int) -> list[str]:
 
 
 def _feedback(m: dict) -> list[str]:
-    """Open loop and trunk-attitude feedback side by side (``report.feedback``)."""
+    """Open loop and trunk-attitude feedback side by side (``report.feedback``).
+
+    Long on purpose: one section of the report's template, in reading order (issue 26 turns
+    reports into tables the renderer only formats).
+    """
     fb = m.get("feedback")
     if fb is None:
         return []

@@ -253,7 +253,10 @@ def learning_curve(
     """Per number of steps n recorded on a new individual (n drawn from its first three quarters,
     as the paper's learning curve draws them; the mean of ``LEARNING_DRAWS`` draws): the error on its last quarter of a model fitted
     from scratch, of the pooled model (fitted without it) adapted by an offset from the n steps,
-    and of the kinematic and the calibrated model (n steps)."""
+    and of the kinematic and the calibrated model (n steps).
+
+    Long on purpose: one experiment (draws, fits and errors per n) whose steps share its draws.
+    """
     from stepcast.errors import FitError
 
     if len(subset) < 2:
@@ -327,7 +330,11 @@ def learning_curve(
 def report_markdown(
     answers: dict[str, object], config: dict[str, object], wall: float | None
 ) -> str:
-    """The study's report."""
+    """The study's report.
+
+    Long on purpose: the report's template, section by section in reading order (issue 26 turns
+    reports into tables the renderer only formats).
+    """
     a = answers
     lines = [
         "# stepcast population study",

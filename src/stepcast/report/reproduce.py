@@ -216,36 +216,24 @@ def run_experiments(
                 config.transfer_steps,
             )
         )
-    jobs += [
-        (drift_limits, steps[steps["robot"] == robot], gaits[robot], dims)
-        for robot in config.robots
-    ]
+    jobs += [(drift_limits, steps[steps["robot"] == r], gaits[r], dims) for r in config.robots]
     found = engine.map(_call, jobs)
     (table, models, curve), (sizes, predictors, errs, drift_5s), paper_sizes = found[:3]
-    correlations, held_out, reckoning = found[3:6]
-    baselines = found[6] if same_config else []
-    limits = found[len(found) - len(config.robots) :]
+    shares = {f"{n}_error_share": float(errs[n][0].mean() / sizes.mean()) for n in PREDICTORS}
     return Experiments(
         table=table,
-        correlations=correlations,
+        correlations=found[3],
         models=models,
         learning_curve=curve,
         drift_5s=drift_5s,
-        step_size={
-            **paper_sizes,
-            "mean_cm": float(100 * sizes.mean()),
-            **{
-                f"{name}_error_share": float(errs[name][0].mean() / sizes.mean())
-                for name in PREDICTORS
-            },
-        },
+        step_size={**paper_sizes, "mean_cm": float(100 * sizes.mean()), **shares},
         sizes=sizes,
         errors=errs,
         predictors=predictors,
-        baseline_table=baselines,
-        correlations_held_out=held_out,
-        dead_reckoning=reckoning,
-        drift_limits=dict(zip(config.robots, limits, strict=True)),
+        baseline_table=found[6] if same_config else [],
+        correlations_held_out=found[4],
+        dead_reckoning=found[5],
+        drift_limits=dict(zip(config.robots, found[-len(config.robots) :], strict=True)),
     )
 
 
@@ -488,8 +476,7 @@ def reproduce(
     imported = imported_robots(config)
     individuals: dict[str, Individual] = {r: load_robot(r) for r in config.robots}
     gaits = {robot: ind.gait for robot, ind in individuals.items()}
-    stages = _Stages(report)
-    total_start = time.perf_counter()
+    stages, total_start = _Stages(report), time.perf_counter()
     # one thread for BLAS and OpenMP here too (scikit-learn's trees): on these small problems a
     # thread pool cost 2.6 x the time of one thread, with the same numbers
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
@@ -512,19 +499,14 @@ def reproduce(
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
         found = None
         if imported:
-            found = stages.run(
-                "imported robots",
-                lambda: run_imported(imported, sessions[2], config, tmp, extracted[2], engine),
-            )
+            of_imported = (imported, sessions[2], config, tmp, extracted[2], engine)
+            found = stages.run("imported robots", lambda: run_imported(*of_imported))
         feedback = None
         if config.feedback:
             write_table(extracted[1][0], tmp / "steps-feedback.parquet")
-            feedback_steps = usable_steps(extracted[1][0])
+            with_fb = (steps, usable_steps(extracted[1][0]), sessions[:2], individuals, config)
             feedback = stages.run(
-                "feedback",
-                lambda: run_feedback(
-                    steps, feedback_steps, sessions[:2], individuals, config, tmp / "models", engine
-                ),
+                "feedback", lambda: run_feedback(*with_fb, tmp / "models", engine)
             )
             feedback.metrics["detection"] = extracted[1][1]
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")

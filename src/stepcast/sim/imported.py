@@ -37,7 +37,7 @@ from stepcast.robot.individuals import Individual
 from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
 from stepcast.robot.markers import MARKER_GROUPS, placed_marker_positions
 from stepcast.robot.skeleton import LegChain, Skeleton
-from stepcast.sim.mjcf import GEAR_ARMATURE, GEAR_DAMPING, joint_name
+from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
 log = logging.getLogger("stepcast")
 
@@ -124,7 +124,10 @@ def _joint_names(model: mujoco.MjModel) -> list[str]:
 
 
 def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs:
-    """Check the leg map against the compiled model; fill in what it leaves out."""
+    """Check the leg map against the compiled model; fill in what it leaves out.
+
+    Long on purpose: one check per rule of a leg map, each with its own one-line error.
+    """
     names = _joint_names(model)
     if legs is None:
         guessed = guess_leg_joints([n for n in names if n])
@@ -270,7 +273,11 @@ def _sole_box(spec: mujoco.MjSpec, body: mujoco.MjsBody, names: tuple[str, ...],
 
 def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     """The model of ``source`` in stepcast's names and axis signs, with the floor, the sole
-    sites and touch sensors, the marker sites and the camera; no imperfections yet."""
+    sites and touch sensors, the marker sites and the camera; no imperfections yet.
+
+    Long on purpose: one pass over the robot's own model in the order MuJoCo's spec needs it
+    (names, axes, floor, sites, sensors, camera).
+    """
     path = source.path
     spec, dropped = read_spec(Path(path))
     model = compile_spec(spec, path)

@@ -23,6 +23,8 @@ from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.dimensions import RobotDimensions
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels
+from stepcast.sim.imported import imported_model
+from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
 JOINT_AXES = {
     "hip_yaw": "0 0 1",
@@ -34,12 +36,6 @@ JOINT_AXES = {
 }
 #: Child body of each joint, in chain order.
 LINKS = ("hip_yaw_link", "hip_roll_link", "thigh", "shank", "ankle_link", "foot")
-GEAR_ARMATURE = 0.002  # regularises the passive gear hinge [kg m^2]
-GEAR_DAMPING = 0.3  # gear train friction [N m s/rad]
-
-
-def joint_name(leg: str, joint: str) -> str:
-    return f"{leg}_{joint}"
 
 
 def _f(*values: float) -> str:
@@ -57,7 +53,10 @@ def _has_gear(individual: Individual, index: int) -> bool:
 
 
 def build_mjcf(individual: Individual, timestep: float = 0.002) -> str:
-    """MJCF text of ``individual`` standing at the origin, ``timestep`` [s] physics step."""
+    """MJCF text of ``individual`` standing at the origin, ``timestep`` [s] physics step.
+
+    Long on purpose: the robot's MJCF template, body by body, read top to bottom.
+    """
     d = individual.dimensions
     imp = individual.imperfections
     ms = imp.mass_scale
@@ -340,7 +339,5 @@ def matrix_quaternions(matrices: NDArray[np.float64]) -> NDArray[np.float64]:
 def load_model(individual: Individual, timestep: float = 0.002) -> mujoco.MjModel:
     """Compile the MuJoCo model of ``individual`` (an imported robot's from its own MJCF file)."""
     if individual.source is not None:
-        from stepcast.sim.imported import imported_model
-
         return imported_model(individual, timestep)
     return mujoco.MjModel.from_xml_string(build_mjcf(individual, timestep))

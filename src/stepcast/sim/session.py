@@ -203,6 +203,9 @@ def walk_session(
     noise and occlusions. ``capture=None`` writes no C3D file. A gait with trunk-attitude feedback
     draws its IMU's bias and noise from a generator of its own (``IMU_STREAM``), so that its
     commands and capture are those of the open-loop session of the same seed.
+
+    Long on purpose: one simulation loop streams every file of the session (gait log, truth,
+    trunk, C3D, bag) as its chunks come, which keeps memory flat.
     """
     if not (
         isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES

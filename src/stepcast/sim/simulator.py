@@ -499,6 +499,9 @@ def session_chunks(
         on_frame: called with the model and data every ``frame_every`` ticks, for rendering only;
             it must not change the data.
         imu_rng: the generator of the IMU's bias and noise, for a gait with feedback.
+
+    Long on purpose: it is the one Python loop over simulated time (STYLE), with its buffers
+    preallocated and filled by index; split, they would be handed between functions every tick.
     """
     sim = sim or SimulationConfig()
     command_target = validate_command(command_target).reshape(-1, 3)

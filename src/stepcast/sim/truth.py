@@ -118,6 +118,9 @@ def touchdowns(
         ``yaw`` [rad], ``qw``, ``qx``, ``qy``, ``qz``: the landing sole's world pose at
         touch-down; the same with prefix ``other_`` for the other sole at that tick; and, where the
         trunk pose is given, ``trunk_x``, ``trunk_y``, ``trunk_yaw``.
+
+    Long on purpose: one vectorised pass per rule of a touch-down (contact, airborne time,
+    scuffs), in order.
     """
     last_contact = [-1, -1] if last_contact is None else last_contact
     rows = []

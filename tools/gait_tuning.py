@@ -1,6 +1,6 @@
 """Tune a robot's gait settings by measurement: falls on the tuning seeds, never the report's.
 
-    python benchmarks/gait_tuning.py [--robots op3 op3:worn] [--weights 1 0.2] [--candidates 40]
+    python tools/gait_tuning.py [--robots op3 op3:worn] [--weights 1 0.2] [--candidates 40]
                                      [--seeds 101 102 103 104] [--minutes 2] [--seed 7]
                                      [--start JSON] [--spread 0.25] [--workers 2]
 
@@ -11,7 +11,7 @@ every other one multiplies each setting by a factor in [1 - spread, 1 + spread].
 walks every robot through random-command sessions on the tuning seeds (101-104; the report uses
 1-5) and scores the weighted sum of falls. The step gains follow the frequency, times
 sqrt(f_start / f) (a faster step is a shorter one), so that the step sizes stay near the start's
-(``--start`` sets the gains; check the winner with ``benchmarks/step_size.py``). Prints one line
+(``--start`` sets the gains; check the winner with ``python benchmarks/run.py step_size``). Prints one line
 of JSON per candidate as it goes, then the best five.
 
 The OP3's settings (``src/stepcast/robot/op3.toml``) were found with it (docs/robots.md).
@@ -22,14 +22,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-
+from stepcast.engine import open_engine
 from stepcast.sim.commands import random_commands
 from stepcast.sim.robots import load_robot
 from stepcast.sim.simulator import SimulationConfig, simulate_session
@@ -89,15 +85,18 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     candidates = [start] + [candidate(start, rng, args.spread) for _ in range(args.candidates - 1)]
     results = []
-    with ProcessPoolExecutor(args.workers) as pool:
+    with open_engine(args.workers) as engine:
         for i, settings in enumerate(candidates):
-            jobs = {
-                (robot, seed): pool.submit(falls, robot, settings, seed, args.minutes)
-                for robot in args.robots
-                for seed in args.seeds
-            }
+            keys = [(robot, seed) for robot in args.robots for seed in args.seeds]
+            found = dict(
+                zip(
+                    keys,
+                    engine.map(falls, [(r, settings, s, args.minutes) for r, s in keys]),
+                    strict=True,
+                )
+            )
             per_robot = {
-                robot: [jobs[robot, seed].result() for seed in args.seeds] for robot in args.robots
+                robot: [found[robot, seed] for seed in args.seeds] for robot in args.robots
             }
             score = sum(
                 w * sum(per_robot[r]) for w, r in zip(args.weights, args.robots, strict=False)

@@ -1,6 +1,6 @@
 """Dead-reckoning drift of every model and target, time-block cross-validated, per robot (issue 11).
 
-    python benchmarks/dead_reckoning.py [--steps results/steps.parquet] [--minutes 5] [--seed 1]
+    python tools/dead_reckoning.py [--steps results/steps.parquet] [--minutes 5] [--seed 1]
 
 Without ``--steps`` it simulates and captures one session per robot first. Each model is fitted on
 three of four contiguous time blocks and chained on the fourth; every window (starting at every

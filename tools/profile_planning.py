@@ -1,6 +1,6 @@
 """Profile of one planning-evaluation job: where a closed-loop walk's time goes.
 
-    python benchmarks/profile_planning.py [--robot conny] [--method kinematic] [--targets 10]
+    python tools/profile_planning.py [--robot conny] [--method kinematic] [--targets 10]
 
 Runs the report's worker (``report.planning._walks``) on the jobs of one robot and method in
 this process under cProfile (building the planners and settling the walker is not profiled) and

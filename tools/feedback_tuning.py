@@ -1,6 +1,6 @@
 """Tune the trunk-attitude feedback gains by measurement: falls on the tuning seeds, never the report's.
 
-    python benchmarks/feedback_tuning.py [--candidates 24] [--seed 5] [--start shipped|JSON]
+    python tools/feedback_tuning.py [--candidates 24] [--seed 5] [--start shipped|JSON]
                                          [--seeds 101 ... 108] [--minutes 5] [--workers 2]
 
 A local random search: candidate 0 is the start (by default the shipped ``TUNED_FEEDBACK``), every
@@ -18,17 +18,17 @@ How the shipped gains were found (docs/gait.md): a broad random search over each
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
-import sys
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-from stability import session
-
+from stepcast.engine import open_engine
 from stepcast.gait.control import TUNED_FEEDBACK
+from stepcast.sim.commands import random_commands
+from stepcast.sim.robots import load_robot
+from stepcast.sim.session import IMU_STREAM
+from stepcast.sim.simulator import SimulationConfig, simulate_session
 
 FIXED = (
     "feedback_reference_time",
@@ -64,18 +64,11 @@ def main() -> None:
     start = dict(TUNED_FEEDBACK) if args.start == "shipped" else json.loads(args.start)
     rng = np.random.default_rng(args.seed)
     scored = []
-    with ProcessPoolExecutor(args.workers) as pool:
+    with open_engine(args.workers) as engine:
         for i in range(args.candidates):
             gains = start if i == 0 else candidate(start, rng)
             jobs = [(robot, seed) for robot in ("conny", "ariane") for seed in args.seeds]
-            rows = list(
-                pool.map(
-                    _falls,
-                    *zip(*jobs, strict=True),
-                    [args.minutes] * len(jobs),
-                    [gains] * len(jobs),
-                )
-            )
+            rows = engine.map(_falls, [(r, s, args.minutes, gains) for r, s in jobs])
             conny = sum(f for (robot, _), f in zip(jobs, rows, strict=True) if robot == "conny")
             ariane = sum(rows) - conny
             line = {"score": conny + 2 * ariane, "conny": conny, "ariane": ariane, "gains": gains}
@@ -87,7 +80,13 @@ def main() -> None:
 
 
 def _falls(robot: str, seed: int, minutes: float, gains: dict[str, float]) -> int:
-    return session(robot, seed, minutes, gains)[0]
+    """The falls of one session of random commands with these feedback gains."""
+    individual = load_robot(robot)
+    individual = dataclasses.replace(individual, gait=individual.gait.with_feedback(gains))
+    sim = SimulationConfig()
+    commands, _ = random_commands(minutes * 60, sim.gait_dt, np.random.default_rng(seed))
+    imu = np.random.default_rng([seed, IMU_STREAM])
+    return len(simulate_session(individual, commands, sim, imu_rng=imu).falls)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Planner hit shares on more targets than the report's 100, to tell chance from difference.
 
-    python benchmarks/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
+    python tools/planning_hits.py [--robot ariane] [--targets 300] [--seed 3]
                                        [--models results/models] [--set NAME=VALUE ...]
                                        [--feedback [--gains JSON]] [--command-limit 0.6]
 
@@ -32,6 +32,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from stepcast.engine import open_engine
 from stepcast.gait.control import TUNED_FEEDBACK
 from stepcast.plan.footstep_model import limit_for
 from stepcast.plan.planner import PlannerConfig
@@ -93,15 +94,17 @@ def main() -> None:
     predictors = {args.robot: mine}
     limit = limit_for(individual.gait) if args.command_limit is None else args.command_limit
     start = time.perf_counter()
-    rows = evaluate_planning(
-        predictors,
-        args.targets,
-        args.seed,
-        config=config,
-        individuals={args.robot: individual},
-        methods=tuple(args.methods),
-        command_limit=limit,
-    )
+    with open_engine() as engine:
+        rows = evaluate_planning(
+            predictors,
+            args.targets,
+            args.seed,
+            engine,
+            config=config,
+            individuals={args.robot: individual},
+            methods=tuple(args.methods),
+            command_limit=limit,
+        )
     seconds = time.perf_counter() - start
     table = Table(
         title=f"{args.robot}{' with feedback' if args.feedback else ''}"

@@ -1,6 +1,6 @@
 """Where one physics step's time goes, by MuJoCo's own timers, and how hard the solver works.
 
-    python benchmarks/physics_profile.py [--robot conny] [--seconds 20]
+    python tools/physics_profile.py [--robot conny] [--seconds 20]
 
 Replays a session's servo set-points with ``mj_step`` one physics step at a time and prints, per
 step, the microseconds of each of MuJoCo's pipeline stages (``mjData.timer``), the solver's
