@@ -44,7 +44,9 @@ def main() -> None:
     parser.add_argument("before", type=Path)
     parser.add_argument("after", type=Path)
     args = parser.parse_args()
-    print("| table | robot | method | hits before | hits after | only before | only after | McNemar p |")
+    print(
+        "| table | robot | method | hits before | hits after | only before | only after | McNemar p |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name in TABLES:
         if not (args.before / name).exists() or not (args.after / name).exists():

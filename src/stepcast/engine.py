@@ -116,8 +116,9 @@ def _kill_children(before: set[int]) -> None:
     """Kill the processes this one started since ``before`` (the cluster's nannies and workers),
     and theirs; not multiprocessing's resource tracker, which, killed, prints tracebacks as it is
     started again (``tests/test_signals.py``)."""
-    import psutil
     from multiprocessing import resource_tracker
+
+    import psutil
 
     keep = before | {getattr(resource_tracker._resource_tracker, "_pid", None)}
     children = [p for p in psutil.Process().children(recursive=True) if p.pid not in keep]
