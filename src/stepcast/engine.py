@@ -48,8 +48,12 @@ def available_cores() -> int:
 class Engine:
     """Runs tasks: on ``client`` (a ``dask.distributed.Client``), or here when it is None."""
 
-    def __init__(self, client: Any | None = None) -> None:
+    def __init__(self, client: Any | None = None, abort: Callable[[], None] | None = None) -> None:
         self.client = client
+        #: what stops the workers at once when a task's wait is cut short (an interrupt, an
+        #: error): before the exception reaches the caller's clean-up, whose temporary output
+        #: the workers would otherwise go on writing into (``tests/test_signals.py``)
+        self.abort = abort
 
     @property
     def workers(self) -> int:
@@ -80,6 +84,10 @@ class Engine:
         try:
             for future in as_completed(futures):
                 yield futures[future], future.result()
+        except BaseException:
+            if self.abort is not None:
+                self.abort()
+            raise
         finally:  # an error, an interrupt, or a caller that stopped early
             self.client.cancel(list(futures))
 
@@ -114,20 +122,34 @@ def _children() -> set[int]:
 
 def _kill_children(before: set[int]) -> None:
     """Kill the processes this one started since ``before`` (the cluster's nannies and workers),
-    and theirs; not multiprocessing's resource tracker, which, killed, prints tracebacks as it is
-    started again (``tests/test_signals.py``)."""
+    and theirs: all stopped first (SIGSTOP), until no new one appears, then killed, so that none
+    can start another or print meanwhile (a worker whose nanny died mid-spawn printed a
+    traceback: ``tests/test_signals.py``); not multiprocessing's resource tracker, which, killed,
+    prints tracebacks as it is started again."""
+    import signal
     from multiprocessing import resource_tracker
 
     import psutil
 
     keep = before | {getattr(resource_tracker._resource_tracker, "_pid", None)}
-    children = [p for p in psutil.Process().children(recursive=True) if p.pid not in keep]
-    for child in children:
+    stopped: dict[int, psutil.Process] = {}
+    while True:
+        found = [p for p in psutil.Process().children(recursive=True) if p.pid not in keep]
+        new = [p for p in found if p.pid not in stopped]
+        if not new:
+            break
+        for process in new:
+            stopped[process.pid] = process
+            try:
+                process.send_signal(signal.SIGSTOP)
+            except psutil.NoSuchProcess:
+                pass
+    for process in stopped.values():
         try:
-            child.kill()
+            process.kill()
         except psutil.NoSuchProcess:
             pass
-    psutil.wait_procs(children, timeout=2.0)
+    psutil.wait_procs(list(stopped.values()), timeout=2.0)
 
 
 @contextmanager
@@ -178,7 +200,7 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
                 env=WORKER_ENV,
             )
         client = Client(cluster)
-        yield Engine(client)
+        yield Engine(client, abort=lambda: _kill_children(before))
         client.close()
         cluster.close()
     except BaseException:
