@@ -25,7 +25,6 @@ from stepcast.robot.markers import MARKER_GROUPS, marker_labels
 UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
 #: POINT parameters that list computed (non-marker) points in real files.
 COMPUTED_POINT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
-PARSE_TIMEOUT = 120.0  # [s]
 #: C3D first frame (1-based) of stepcast's files: frame f is at t = (f - 1) / rate (Vicon's clock).
 FIRST_FRAME = 2
 
