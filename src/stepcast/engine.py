@@ -152,6 +152,16 @@ def _kill_children(before: set[int]) -> None:
     psutil.wait_procs(list(stopped.values()), timeout=2.0)
 
 
+def _stop(cluster: Any | None, before: set[int]) -> None:
+    """Stop a local cluster at once: its nannies told not to start their workers again (a killed
+    worker is restarted otherwise, and the new one, cut off as this process ends, printed a
+    traceback: ``tests/test_signals.py``), then its processes killed."""
+    for nanny in getattr(cluster, "workers", {}).values():
+        if hasattr(nanny, "close_gracefully"):
+            nanny.close_gracefully(reason="stepcast-interrupted")
+    _kill_children(before)
+
+
 @contextmanager
 def open_engine(workers: int | None = None, scheduler: str | None = None) -> Iterator[Engine]:
     """An ``Engine``: of the running scheduler at ``scheduler`` (``tcp://host:8786``), else of a
@@ -200,11 +210,11 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
                 env=WORKER_ENV,
             )
         client = Client(cluster)
-        yield Engine(client, abort=lambda: _kill_children(before))
+        yield Engine(client, abort=lambda: _stop(cluster, before))
         client.close()
         cluster.close()
     except BaseException:
-        _kill_children(before)  # at once: a graceful close waits for running tasks
+        _stop(cluster, before)  # at once: a graceful close waits for running tasks
         raise
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
