@@ -55,13 +55,6 @@ class Engine:
         #: the workers would otherwise go on writing into (``tests/test_signals.py``)
         self.abort = abort
 
-    @property
-    def workers(self) -> int:
-        """How many tasks run at once."""
-        if self.client is None:
-            return 1
-        return max(1, sum(self.client.nthreads().values()))
-
     def share(self, value: object) -> object:
         """``value`` sent once to every worker (``Client.scatter``); pass what this returns as a
         task's argument in its place. Here, ``value`` itself."""
