@@ -3,12 +3,13 @@
 
     python benchmarks/run.py [NAME ...] [--quick] [--out benchmarks/results.json]
     python benchmarks/run.py --list
-    python benchmarks/run.py --table [--results benchmarks/results.json] [--readme README.md]
+    python benchmarks/run.py --table [--results benchmarks/results.json]
 
 Without names, every benchmark runs (``--quick``: the fast ones, each in its small version). A
 run merges its results into the results file: each benchmark's entry is replaced whole, with the
-commit and the machine it was measured on. ``--table`` rewrites the README between the markers
-``<!-- measured:start -->`` and ``<!-- measured:end -->`` from the results file alone.
+commit and the machine it was measured on. ``--table`` rewrites every block of the README and of
+``docs/*.md`` between ``<!-- measured:start [NAME ...] -->`` and ``<!-- measured:end -->`` from the
+results file alone: the named benchmarks' rows, or every benchmark's.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import importlib
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -87,30 +89,55 @@ def load() -> dict:
     return BENCHMARKS
 
 
-def table(results: dict) -> str:
-    """The README's "Measured" table: every row of every benchmark, with how to run it."""
+def table(results: dict, names: list[str] | None = None) -> str:
+    """A "Measured" table: every row of the ``names`` benchmarks (all by default), with how to
+    run it, and the machines they were measured on."""
+    chosen = sorted(results["benchmarks"]) if not names else names
+    missing = [n for n in chosen if n not in results["benchmarks"]]
+    if missing:
+        raise SystemExit(f"no results of {', '.join(missing)} in the results file: run them first")
     lines = ["| what | figure | command |", "|---|---|---|"]
-    for name in sorted(results["benchmarks"]):
+    for name in chosen:
         entry = results["benchmarks"][name]
         for row in entry["rows"]:
             lines.append(f"| {row['what']} | {row['figure']} | `python benchmarks/run.py {name}` |")
-    machines = {json.dumps(e["machine"], sort_keys=True) for e in results["benchmarks"].values()}
+    entries = [results["benchmarks"][n] for n in chosen]
+    machines = {json.dumps(e["machine"], sort_keys=True) for e in entries}
     described = [json.loads(m) for m in sorted(machines)]
     said = "; ".join(f"{m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB" for m in described)
     return "\n".join([f"Measured on {said} (`benchmarks/results.json`).", "", *lines])
 
 
-def write_table(results_path: Path, readme: Path) -> None:
+#: the files whose Measured blocks ``--table`` writes: the README and every page of docs/
+def pages() -> list[Path]:
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+_BLOCK = re.compile(r"<!-- measured:start ?([^>]*?) ?-->\n.*?<!-- measured:end -->", re.S)
+
+
+def with_tables(text: str, results: dict) -> str:
+    """``text`` with every block between ``<!-- measured:start [NAME ...] -->`` and
+    ``<!-- measured:end -->`` made again from ``results`` (the named benchmarks, or all)."""
+
+    def block(match: re.Match) -> str:
+        names = match.group(1).split()
+        head = f"<!-- measured:start{' ' + ' '.join(names) if names else ''} -->"
+        return f"{head}\n{table(results, names)}\n{END}"
+
+    return _BLOCK.sub(block, text)
+
+
+def write_tables(results_path: Path, files: list[Path]) -> None:
+    """Every Measured block of ``files`` from the results file alone, each file atomically."""
     results = json.loads(results_path.read_text(encoding="utf-8"))
-    text = readme.read_text(encoding="utf-8")
-    if START not in text or END not in text:
-        raise SystemExit(f"{readme}: no {START} ... {END} markers to write the table between")
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    new = f"{head}{START}\n{table(results)}\n{END}{tail}"
-    tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(new, encoding="utf-8")
-    os.replace(tmp, readme)
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        new = with_tables(text, results)
+        if new != text:
+            tmp = path.with_suffix(".md.tmp")
+            tmp.write_text(new, encoding="utf-8")
+            os.replace(tmp, path)
 
 
 def main() -> None:
@@ -119,12 +146,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="the fast ones, small versions")
     parser.add_argument("--out", type=Path, default=RESULTS, help="results file to merge into")
     parser.add_argument("--list", action="store_true", help="list the benchmarks")
-    parser.add_argument("--table", action="store_true", help="write the README's table")
+    parser.add_argument("--table", action="store_true", help="write the Measured blocks")
     parser.add_argument("--results", type=Path, default=RESULTS)
-    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
     args = parser.parse_args()
     if args.table:
-        write_table(args.results, args.readme)
+        write_tables(args.results, pages())
         return
     benchmarks = load()
     if args.list:

@@ -1,5 +1,6 @@
 import dataclasses
 import json
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -15,6 +16,14 @@ from stepcast.predict.validation import cross_validate, folds, step_arrays, usab
 from stepcast.report.experiments import residual_correlations
 from stepcast.report.feedback import COMPARED
 from stepcast.report.reproduce import ReproduceConfig, reproduce
+from stepcast.report.tables import (
+    KEYS,
+    TABLES_FORMAT,
+    about_run,
+    metrics_document,
+    read_results,
+    tidy,
+)
 from stepcast.sim.robots import op3_available
 
 needs_op3 = pytest.mark.skipif(not op3_available(), reason="the OP3's op3.xml is not found")
@@ -101,9 +110,12 @@ def test_reproduce_quick_writes_the_report(quick_results):
         "planning.parquet",
         "planning-feedback.parquet",
         "steps-feedback.parquet",
+        "tables.parquet",
+        "figures/prediction_comparison.png",
+        "figures/dead_reckoning.png",
     ):
         assert (out / name).is_file(), name
-    assert json.loads((out / "metrics.json").read_text())["format"] == "stepcast-metrics/1"
+    assert json.loads((out / "metrics.json").read_text())["format"] == TABLES_FORMAT
     rows = {(r["data"], r["folds"]) for r in metrics["table"]}
     assert ("full set", "random") in rows and ("conny", "blocks") in rows
     assert "| stage | seconds |" in (out / "report.md").read_text()
@@ -127,11 +139,66 @@ def test_the_footprint_models_and_what_limits_their_drift(quick_results):
 
 
 def test_metrics_are_what_the_run_returned(quick_results):
-    """metrics.json is the returned metrics, with no timings in it (determinism of the stages is
-    tested where it is cheap: a session walked twice, test_cli)."""
+    """metrics.json and tables.parquet are the returned metrics as one tidy table, with no
+    timings in them (determinism of the stages is tested where it is cheap: a session walked
+    twice, test_cli)."""
     out, metrics = quick_results
-    assert json.loads((out / "metrics.json").read_text()) == json.loads(json.dumps(metrics))
+    table = tidy(metrics)
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc == json.loads(json.dumps(metrics_document(table, about_run(metrics))))
     assert "seconds" not in (out / "metrics.json").read_text()
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "tables.parquet"), table)
+    read, about = read_results(out)
+    pd.testing.assert_frame_equal(read, table)
+    assert about["config"] == json.loads(json.dumps(metrics["config"]))
+    assert not table.duplicated(list(KEYS)).any()  # one number per name
+    for robot in ("ariane", "conny", "op3"):  # every robot is rows of the same sections
+        assert {"prediction", "planning", "dead_reckoning"} <= set(
+            table[table.robot == robot].section
+        )
+
+
+def test_report_renders_again_from_metrics_alone(quick_results, tmp_path, capsys):
+    """`stepcast report DIR` writes the same report from metrics.json (without the stage
+    times, which metrics.json does not hold)."""
+    out, _ = quick_results
+    copy = tmp_path / "results"
+    shutil.copytree(out, copy)
+    (copy / "report.md").unlink()
+    assert main(["report", str(copy)]) == 0
+    again = (copy / "report.md").read_text()
+    first = (out / "report.md").read_text()
+    assert again == first[: first.index("\n## Time of each stage")]
+    assert "<table>" in (copy / "report.html").read_text()
+
+
+@pytest.mark.parametrize(
+    "change, said",
+    [
+        (lambda doc: doc.update(rows=[{("val" if k == "value" else k): v for k, v in r.items()}
+                                      for r in doc["rows"]]),
+         "no column 'value'"),
+        (lambda doc: doc.update(rows=[r for r in doc["rows"] if r["section"] != "planning"]),
+         "section(s) 'planning'"),
+        (lambda doc: doc.pop("rows"), "has no 'rows'"),
+        (lambda doc: doc.update(format="stepcast-metrics/1"), "format 'stepcast-metrics/1'"),
+    ],
+)  # fmt: skip
+def test_report_of_a_broken_results_folder(quick_results, tmp_path, capsys, change, said):
+    out, _ = quick_results
+    copy = tmp_path / "results"
+    shutil.copytree(out, copy)
+    doc = json.loads((copy / "metrics.json").read_text())
+    change(doc)
+    (copy / "metrics.json").write_text(json.dumps(doc))
+    before = (copy / "report.md").read_bytes()
+    assert main(["report", str(copy)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert said in err and len(err.splitlines()) == 1
+    assert (copy / "report.md").read_bytes() == before  # nothing written
+    (copy / "metrics.json").unlink()
+    assert main(["report", str(copy)]) == 2
+    assert "metrics.json' is missing" in capsys.readouterr().err
 
 
 def test_planning_evaluation_rows_and_summary(quick_results):
@@ -200,7 +267,7 @@ def test_the_op3_rows_beside_ariane_and_conny(quick_results):
     assert set(imported["steps"]["per_robot"]) == {"op3", "op3:worn"}
     datas = [row["data"] for row in imported["table"]]
     assert "op3 (trained on" in " ".join(datas) and "full set" in datas
-    for key in ("correlations", "models", "drift_5s", "dead_reckoning", "drift_limits"):
+    for key in ("correlations", "models", "dead_reckoning", "drift_limits"):
         assert imported[key], key
     for stem in ("op3", "op3-worn"):
         assert (out / "models" / f"{stem}.json").is_file()
@@ -211,8 +278,8 @@ def test_the_op3_rows_beside_ariane_and_conny(quick_results):
         set(rows["robot"]) == {"op3"} and len(rows) == 2 * ReproduceConfig.quick().planning_targets
     )
     report = (out / "report.md").read_text()
-    assert "| **OP3** op3 | random |" in report
-    assert "| **OP3** op3 | planner, learned model |" in report
+    assert "| op3 | random |" in report and "| op3 + op3:worn (pooled) | blocks |" in report
+    assert "| op3 | open loop | planner, learned model |" in report
     assert "**op3:worn**" in report  # its block of the dead-reckoning tables
     # the kinematic rows are the OP3's own skeleton, not stepcast's robots': its zero step is
     # its stance width (hip spacing 0.07 m plus the halt pose's outward roll)
@@ -275,3 +342,96 @@ def test_held_out_residual_correlations_come_from_the_other_blocks(rng):
         residual[test] = y[test] - A[test] @ np.linalg.lstsq(A[train], y[train], rcond=None)[0]
     expected = np.corrcoef(residual, X[:, 2])[0, 1]
     assert table["sagittal"]["yaw"] == pytest.approx(expected, abs=1e-9)
+
+
+def _set(table, value, low, high, **keys):
+    """``table`` with ``value``, ``low``, ``high`` in every row matching ``keys``."""
+    out = table.copy()
+    mask = np.ones(len(out), dtype=bool)
+    for k, v in keys.items():
+        mask &= (out[k] == v).to_numpy()
+    assert mask.any(), keys
+    out.loc[mask, ["value", "low", "high"]] = (value, low, high)
+    return out
+
+
+def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
+    """Issue 26: the report's verdicts and sentences come from the numbers. Each result below is
+    set one way, then the opposite way, and the claim or the sentence must turn with it."""
+    from stepcast.report.claims import CONFIRMED, REFUTED, paper_claims
+    from stepcast.report.document import report_markdown
+
+    _, metrics = quick_results
+    table, about = tidy(metrics), about_run(metrics)
+    claims = {c.claim: c for c in paper_claims(table)}
+    assert len(claims) == 15 and all(c.verdict and c.reason and c.rule for c in claims.values())
+
+    def claim(t, start):
+        return next(c for c in paper_claims(t) if c.claim.startswith(start))
+
+    beats = _set(table, -0.5, -0.6, -0.4, section="prediction", model="learned vs kinematic",
+                 metric="position_difference_cm")  # fmt: skip
+    loses = _set(beats, 0.5, 0.4, 0.6, section="prediction", model="learned vs kinematic",
+                 metric="position_difference_cm")  # fmt: skip
+    assert claim(beats, "The learned model beats").verdict == CONFIRMED
+    turned = claim(loses, "The learned model beats")
+    assert turned.verdict == REFUTED and "beats in 0 of" in turned.ours and "loses" in turned.reason
+    ties = _set(beats, -0.5, -0.6, 0.1, section="prediction", folds="transfer",
+                model="learned vs kinematic", metric="position_difference_cm")  # fmt: skip
+    assert claim(ties, "Models trained on 500").verdict == REFUTED  # an interval across 0: tie
+
+    keys = {"section": "models", "model": "non-linear (3 leg angles) vs linear (paper)",
+            "metric": "position_difference_cm"}  # fmt: skip
+    assert claim(_set(table, -0.3, -0.4, -0.2, **keys), "A non-linear").verdict == REFUTED
+    assert claim(_set(table, 0.3, 0.2, 0.4, **keys), "A non-linear").verdict == CONFIRMED
+
+    keys = {"section": "step_size", "model": "learned", "metric": "spearman_rho"}
+    assert claim(_set(table, 0.4, 0.3, 0.5, **keys), "The error grows").verdict == CONFIRMED
+    assert claim(_set(table, -0.4, -0.5, -0.3, **keys), "The error grows").verdict == REFUTED
+
+    keys = {"section": "lines", "target": "yaw", "metric": "slope"}
+    assert claim(_set(table, 1.02, np.nan, np.nan, **keys), "The yaw map").verdict == CONFIRMED
+    assert claim(_set(table, 0.5, np.nan, np.nan, **keys), "The yaw map").verdict == REFUTED
+
+    # prose: random folds flatter the lines, or they do not
+    keys = {
+        "section": "prediction",
+        "robot": "all",
+        "model": "learned",
+        "metric": "position_mean_cm",
+    }
+    flatter = _set(
+        _set(table, 0.5, 0.4, 0.6, folds="random", **keys), 0.7, 0.6, 0.8, folds="blocks", **keys
+    )
+    honest = _set(
+        _set(table, 0.7, 0.6, 0.8, folds="random", **keys), 0.5, 0.4, 0.6, folds="blocks", **keys
+    )
+    assert "the random folds' error is 29% lower" in report_markdown(flatter, about)
+    assert "the random folds' error is 40% higher" in report_markdown(honest, about)
+
+    # prose: the kinematic yaw error alternates between the legs, or it does not
+    keys = {
+        "section": "drift_limits",
+        "robot": "ariane",
+        "model": "kinematic",
+        "metric": "yaw_lag1",
+    }
+    assert "On ariane the kinematic model's yaw error alternates" in report_markdown(
+        _set(table, -0.5, np.nan, np.nan, **keys), about
+    )
+    text = report_markdown(_set(table, 0.5, np.nan, np.nan, **keys), about)
+    assert "On ariane the kinematic model's yaw error alternates" not in text
+    assert "On ariane consecutive yaw errors of the kinematic model are positively" in text
+
+    # prose: the command history explains little, or part, of what remains
+    keys = {"section": "drift_limits", "robot": "ariane", "metric": "stride_yaw_sd_deg"}
+    hybrid = table[(table.section == "drift_limits") & (table.robot == "ariane")
+                   & (table.model == "hybrid") & (table.metric == "stride_yaw_sd_deg")]  # fmt: skip
+    sd = float(hybrid["value"].iloc[0])
+    little = _set(table, sd, np.nan, np.nan, model="hybrid + boosted trees", **keys)
+    part = _set(table, sd / 2, np.nan, np.nan, model="hybrid + boosted trees", **keys)
+    assert "On ariane" in report_markdown(little, about)
+    said = report_markdown(little, about).split("On ariane", 1)[1].split("\n")[0]
+    assert "explains little" in said and "robot's own state" in said
+    said = report_markdown(part, about).split("On ariane", 1)[1].split("\n")[0]
+    assert "explains part" in said and "robot's own state" not in said

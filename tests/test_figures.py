@@ -48,14 +48,17 @@ def test_walk_and_planning_figures(tmp_path):
     assert circle.get_radius() == HIT_POSITION and circle.center == (1.0, 0.5)
     save_figure(ax.figure, tmp_path / "walk.png")
     assert (tmp_path / "walk.png").read_bytes()[:4] == b"\x89PNG"
-    rows = [
-        {"robot": r, "method": m, "position_error": e}
+    rows = {
+        f"{r}, open loop": [
+            {"robot": r, "method": m, "position_error": e}
+            for m in ("a", "b")
+            for e in (0.01, 0.02, math.inf)
+        ]
         for r in ("ariane", "conny")
-        for m in ("a", "b")
-        for e in (0.01, 0.02, math.inf)
-    ]
+    }
     fig, axes = plt.subplots(1, 2)
     drawn = plot_planning(rows, axes)
-    assert [a.get_title() for a in drawn] == ["ariane", "conny"]
+    assert [a.get_title() for a in drawn] == ["ariane, open loop", "conny, open loop"]
+    assert "a hit" in drawn[0].lines[-1].get_label()  # the threshold line says what it is
     assert all(len(a.lines) == 3 for a in drawn)  # two methods and the hit radius
     plt.close(fig)

@@ -173,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--minutes", type=_positive, help="walking per robot [min] (5)")
     engine(p)
 
+    p = command("report", "render a results folder's report again", None, force=False)
+    p.add_argument("folder", type=Path, help="a results folder of 'stepcast reproduce'")
+
     p = command("population", "every predictor on a population of builds", "study directory")
     p.add_argument("--robots", required=True, help="random:A-B, or comma-separated random:N")
     p.add_argument("--minutes", type=_positive, default=2.0, help="walking per individual [min]")
@@ -294,6 +297,12 @@ def _reproduce(args: argparse.Namespace) -> str:
     return f"{results.headline()}\nreport: {args.out / 'report.html'}"
 
 
+def _report(args: argparse.Namespace) -> str:
+    from stepcast.report.document import render_results
+
+    return f"report: {render_results(args.folder)}"
+
+
 def _population(args: argparse.Namespace) -> str:
     from stepcast.report.population import StudyConfig, parse_robots
     from stepcast.report.population_report import study_population
@@ -337,8 +346,8 @@ def _odometry(args: argparse.Namespace) -> str:
 
 
 HANDLERS = {"walk": _walk, "steps": _steps, "fit": _fit, "predict": _predict, "plan": _plan,
-            "reproduce": _reproduce, "render": _render, "odometry": _odometry,
-            "population": _population}  # fmt: skip
+            "reproduce": _reproduce, "report": _report, "render": _render,
+            "odometry": _odometry, "population": _population}  # fmt: skip
 
 
 def run() -> None:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
 from stepcast.geometry import wrap_angle
+from stepcast.intervals import BLOCK_SECONDS, mean_interval, ratio_interval
 from stepcast.predict.base import FOOTPRINT, leg_indices, require_target
 from stepcast.predict.models import FOOTPRINT_BREAK, TermPredictor, footprint_targets, target_values
 from stepcast.predict.validation import folds, step_arrays
@@ -25,6 +26,8 @@ from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.kinematics import BodyPlan
 
 HORIZONS = (1.0, 2.0, 5.0, 10.0, 30.0)  # [s]
+#: drift is compared with the kinematic model's, window by window, as a ratio of means
+KINEMATIC = "kinematic/paper"
 START_EVERY = 5  # a window starts at every fifth step
 
 
@@ -80,16 +83,22 @@ def drift(
         footsteps: per name, ``(footsteps (n, 3) in the table's row order, target)``.
         allowed: per row, a group label (a cross-validation fold); a window must stay within one.
 
+    Long on purpose: the one loop over sessions, horizons and windows, then the paired ratios.
+
     Returns:
         ``{name: {horizon: {"windows", "position_mean_cm", "yaw_mean_deg", "regions": {region:
-        {"windows", "position_mean_cm", "yaw_mean_deg"}}}}}`` (horizon as text; ``REGIONS``).
+        {"windows", "position_mean_cm", "yaw_mean_deg"}}}}}`` (horizon as text; ``REGIONS``);
+        per horizon also ``position_mean_ci_cm`` and ``yaw_mean_ci_deg`` (95 % intervals, windows
+        resampled by the 20-s span they start in, ``intervals``), and, where ``KINEMATIC`` is
+        among ``footsteps``, ``position_ratio_to_kinematic`` and ``yaw_ratio_to_kinematic``:
+        ``[ratio of means, low, high]`` on the same windows.
     """
-    errors: dict[str, dict[float, list[tuple[float, float, str]]]] = {
+    errors: dict[str, dict[float, list[tuple[float, float, str, str]]]] = {
         name: {h: [] for h in horizons} for name in footsteps
     }
     has_previous = np.isfinite(footprint_targets(steps)).all(axis=1)
     group = np.zeros(len(steps), dtype=np.int64) if allowed is None else np.asarray(allowed)
-    for _, rows in steps.groupby(["robot", "session"], sort=True).indices.items():
+    for key, rows in steps.groupby(["robot", "session"], sort=True).indices.items():
         rows = rows[np.argsort(steps["time"].to_numpy()[rows], kind="stable")]
         s = steps.iloc[rows]
         t = s["time"].to_numpy(dtype=float)
@@ -101,6 +110,7 @@ def drift(
                 if len(set(group[rows[start : end + 1]])) != 1:
                     continue
                 region = command_region(g[start : end + 1])
+                block = f"{key}/{int((t[start] - t[0]) // BLOCK_SECONDS)}"  # intervals
                 for name, (p, target) in footsteps.items():
                     first = support[start] if target == "paper" else landing[start - 1]
                     pose = chain(first, p[rows[start : end + 1]])[-1]
@@ -109,26 +119,46 @@ def drift(
                             float(np.hypot(*(pose[:2] - landing[end, :2]))),
                             float(abs(wrap_angle(pose[2] - landing[end, 2]))),
                             region,
+                            block,
                         )
                     )
-    return {
+    out = {
         name: {
             f"{h:g}": {
-                **_mean(v),
+                **_mean(v, interval=True),
                 "regions": {r: _mean([e for e in v if e[2] == r]) for r in REGIONS},
             }
             for h, v in by_horizon.items()
         }
         for name, by_horizon in errors.items()
     }
+    for name, by_horizon in errors.items():  # every model saw the same windows: paired
+        for h, v in by_horizon.items():
+            if KINEMATIC in errors and name != KINEMATIC and v:
+                base = errors[KINEMATIC][h]
+                blocks = pd.factorize(np.array([e[3] for e in v]))[0]
+                for i, quantity in ((0, "position"), (1, "yaw")):
+                    a, b = np.array([e[i] for e in v]), np.array([e[i] for e in base])
+                    out[name][f"{h:g}"][f"{quantity}_ratio_to_kinematic"] = list(
+                        ratio_interval(a, b, blocks)
+                    )
+    return out
 
 
-def _mean(v: list[tuple[float, float, str]]) -> dict[str, float]:
-    return {
+def _mean(v: list[tuple[float, float, str, str]], interval: bool = False) -> dict[str, object]:
+    """Windows and mean drift; with ``interval`` the means' 95 % block-bootstrap intervals."""
+    out: dict[str, object] = {
         "windows": len(v),
         "position_mean_cm": float(100 * np.mean([e[0] for e in v])) if v else np.nan,
         "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else np.nan,
     }
+    if interval:
+        blocks = pd.factorize(np.array([e[3] for e in v], dtype=object))[0]
+        position = mean_interval(np.array([e[0] for e in v]), blocks)
+        yaw = mean_interval(np.array([e[1] for e in v]), blocks)
+        out["position_mean_ci_cm"] = [100 * x for x in position[1:]]
+        out["yaw_mean_ci_deg"] = [float(np.degrees(x)) for x in yaw[1:]]
+    return out
 
 
 def cross_validated_footsteps(

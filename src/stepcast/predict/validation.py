@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from stepcast.errors import FitError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig
+from stepcast.intervals import difference_interval, mean_interval
 from stepcast.predict.base import Predictor, footstep_errors, leg_indices
 from stepcast.predict.baselines import CommandedPredictor, ScaledCommandPredictor
 from stepcast.predict.kinematic import KinematicPredictor
@@ -36,6 +37,9 @@ BASELINE_PREDICTORS = (
     "hybrid",
 )
 FOLDS = 4  # the paper's k
+#: The learned models each table row compares with a baseline, and those baselines.
+LEARNED = ("learned", "linear (3 leg angles)", "hybrid")
+BASELINES = ("kinematic", "calibrated kinematic")
 
 Errors = tuple[NDArray[np.float64], NDArray[np.float64]]  # position [m], yaw [rad] per step
 
@@ -141,31 +145,51 @@ def cross_validate(
     names: Sequence[str] = PREDICTORS,
     dims: BodyPlan = NOMINAL,
 ) -> dict[str, Errors]:
-    """Out-of-fold errors of the named predictors, concatenated over the k folds.
-
-    Steps are ordered by robot, session and time first, so that ``blocks`` are spans of time.
-    """
+    """Out-of-fold errors of the named predictors, one per step of ``steps`` ordered by robot,
+    session and time (so that ``blocks`` are spans of time, and the rows of
+    ``steps.sort_values(["robot", "session", "time"], kind="stable")``)."""
     steps = steps.sort_values(["robot", "session", "time"], kind="stable").reset_index(drop=True)
-    out: dict[str, list[Errors]] = {name: [] for name in names}
+    out = {name: (np.empty(len(steps)), np.empty(len(steps))) for name in names}
     for test_index in folds(steps, k, scheme, rng):
         mask = np.zeros(len(steps), dtype=bool)
         mask[test_index] = True
         result = evaluate(make_predictors(steps[~mask], gait, names, dims), steps[mask])
-        for name, err in result.items():
-            out[name].append(err)
-    return {
-        n: (np.concatenate([e[0] for e in v]), np.concatenate([e[1] for e in v]))
-        for n, v in out.items()
-    }
+        for name, (position, yaw) in result.items():
+            out[name][0][mask], out[name][1][mask] = position, yaw
+    return out
 
 
-def summary(err: Errors) -> dict[str, float]:
-    """Mean and standard deviation of position [cm] and yaw [deg] errors."""
+def summary(err: Errors, blocks: NDArray[np.int64] | None = None) -> dict[str, object]:
+    """Mean and standard deviation of position [cm] and yaw [deg] errors; with ``blocks`` (each
+    step's span of time, ``intervals.time_blocks``) the means' 95 % intervals too."""
     position, yaw = err
-    return {
+    out: dict[str, object] = {
         "position_mean_cm": float(100 * position.mean()),
         "position_std_cm": float(100 * position.std()),
         "yaw_mean_deg": float(np.degrees(yaw.mean())),
         "yaw_std_deg": float(np.degrees(yaw.std())),
         "steps": len(position),
     }
+    if blocks is not None:
+        out["position_mean_ci_cm"] = [100 * v for v in mean_interval(position, blocks)[1:]]
+        out["yaw_mean_ci_deg"] = [float(np.degrees(v)) for v in mean_interval(yaw, blocks)[1:]]
+    return out
+
+
+def compare_errors(
+    errors: dict[str, Errors], blocks: NDArray[np.int64]
+) -> dict[str, dict[str, object]]:
+    """Every learned model of ``errors`` against every baseline in it, on the same steps: the
+    mean difference (learned - baseline; negative: the learned model is better) of position [cm]
+    and yaw [deg] with its paired block-bootstrap 95 % interval (``intervals``)."""
+    out: dict[str, dict[str, object]] = {}
+    for a in (n for n in LEARNED if n in errors):
+        for b in (n for n in BASELINES if n in errors):
+            position = difference_interval(errors[a][0], errors[b][0], blocks)
+            yaw = difference_interval(errors[a][1], errors[b][1], blocks)
+            out[f"{a} vs {b}"] = {
+                "steps": len(errors[a][0]),
+                "position_cm": [100 * v for v in position],
+                "yaw_deg": [float(np.degrees(v)) for v in yaw],
+            }
+    return out

@@ -1,55 +1,935 @@
-"""The report of ``stepcast reproduce``: its figures (PNG), and Markdown rendered to HTML."""
+"""The report of ``stepcast reproduce``, rendered from its results table alone (``report.tables``).
+
+The renderer formats: every number, interval and verdict comes from the table or from a rule
+beside the numbers (``report.claims``, ``intervals.compare``); a sentence that reads a result
+is built from it, and turns or disappears with it (``tests/test_document.py``). Figures are drawn
+by ``write_figures`` and placed next to their tables.
+"""
 
 from __future__ import annotations
 
-import itertools
+import math
 import re
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
+from stepcast.intervals import BLOCK_SECONDS, RESAMPLES, compare
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
-from stepcast.plan.footstep_model import COMMAND_LIMIT
-from stepcast.predict.base import AXES
-from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS, step_arrays
-from stepcast.report.planning import TARGET_DISTANCE
+from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS
+from stepcast.report.claims import NBSP, PAPER_TABLE_1, paper_claims
+from stepcast.report.planning import METHODS, TARGET_DISTANCE
+from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP
 
 if TYPE_CHECKING:
     from stepcast.report.results import Results
 
-FIGURES = (
-    ("fig8_fitted_lines.png", "Data and fitted lines, +-1 sigma (paper Fig. 8)"),
-    (
-        "fig9_working_spaces.png",
-        "Working spaces of the feet, coloured by the learned error (paper Fig. 9)",
-    ),
-    ("error_vs_training_size.png", "Learned error against training-set size"),
-    ("error_vs_step_size.png", "Mean error against step size"),
-    ("planning.png", "Footstep planning: final foot position error of every target, per method"),
-    (
-        "dead_reckoning.png",
-        "Dead reckoning: drift against horizon per robot and model (time-block cross-validated)",
-    ),
-    (
-        "feedback.png",
-        "Open loop beside trunk-attitude feedback: per-step error and 5-s drift of every model",
-    ),
-)
 STYLE = (
-    "body{font-family:sans-serif;max-width:70em;margin:auto}table{border-collapse:collapse}"
-    "td,th{border:1px solid #ccc;padding:3px 8px}img{max-width:100%}"
+    "body{font-family:sans-serif;max-width:84em;margin:auto;padding:0 1em}"
+    "table{border-collapse:collapse;margin:0.6em 0 1.2em}"
+    "td,th{border:1px solid #ccc;padding:3px 8px;white-space:nowrap}"
+    "td:first-child,th:first-child{white-space:normal}img{max-width:100%}"
+    ".wrap td{white-space:normal}"
 )
+DRIFT_GOAL = 0.8  # the learned model's 5-s drift against the kinematic model's, both quantities
+#: the planner's learned model (``results.PLANNING_MODEL``), said where it is used
+PLANNER_MODEL = "the hybrid model on the footprint target"
+MODES = (OPEN_LOOP, FEEDBACK)
+
+
+# ---------------------------------------------------------------- formatting helpers
+
+
+def _rows(t: pd.DataFrame, **keys: str) -> pd.DataFrame:
+    mask = np.ones(len(t), dtype=bool)
+    for k, v in keys.items():
+        mask &= (t[k] == v).to_numpy()
+    return t[mask]
+
+
+def _get(t: pd.DataFrame, **keys: str) -> dict | None:
+    """The one row of ``t`` with ``keys``, as a dict (None where there is none or several);
+    read from the columns, since a pandas row selection costs milliseconds."""
+    mask = np.ones(len(t), dtype=bool)
+    for k, v in keys.items():
+        mask &= t[k].to_numpy() == v
+    at = np.flatnonzero(mask)
+    return {c: t[c].to_numpy()[at[0]] for c in t.columns} if len(at) == 1 else None
+
+
+def _num(v: float, digits: int = 2, sign: bool = False) -> str:
+    if v is None or not np.isfinite(v):
+        return "-"
+    return f"{v:+.{digits}f}" if sign else f"{v:.{digits}f}"
+
+
+def _ci(r: pd.Series | None, digits: int = 2, scale: float = 1.0, sign: bool = False) -> str:
+    """``value [low, high]`` (or the value alone where it has no interval), held together by
+    no-break spaces."""
+    if r is None:
+        return "-"
+    value = _num(scale * r["value"], digits, sign)
+    if not (np.isfinite(r["low"]) and np.isfinite(r["high"])):
+        return value
+    low, high = _num(scale * r["low"], digits, sign), _num(scale * r["high"], digits, sign)
+    return f"{value}{NBSP}[{low},{NBSP}{high}]"
+
+
+def _verdict(r: pd.Series | None, lower_is_better: bool = True) -> str:
+    if r is None:
+        return "-"
+    v = compare(r["low"], r["high"], lower_is_better)
+    return f"**{v}**" if v != "tie" else v
+
+
+_PIPE = re.compile(r"(?<!\\)\|")  # a cell's own |, not yet escaped
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    if not rows:
+        return []
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(_PIPE.sub(r"\\|", c) for c in cells) + " |"
+
+    return ["", line(header), "|" + "---|" * len(header), *(line(row) for row in rows), ""]
+
+
+def _figure(name: str, title: str, shown: set[str]) -> list[str]:
+    return [f"![{title}](figures/{name})", "", f"*{title}*", ""] if name in shown else []
+
+
+def _robots(t: pd.DataFrame, group: str) -> list[str]:
+    return list(
+        _rows(t, section="steps", group=group, metric="usable").query("robot != 'all'")["robot"]
+    )
+
+
+def _robot_label(t: pd.DataFrame, group: str, robot: str) -> str:
+    return " + ".join(_robots(t, group)) + " (pooled)" if robot == "all" else robot
+
+
+def _groups(t: pd.DataFrame) -> list[str]:
+    return [g for g in (DESIGNED, IMPORTED) if (t["group"] == g).any()]
+
+
+# ---------------------------------------------------------------- sections
+
+
+def _introduction(t: pd.DataFrame, about: dict) -> list[str]:
+    config = about["config"]
+    parts = []
+    for group in _groups(t):
+        per = _rows(t, section="steps", group=group, metric="usable")
+        counts = ", ".join(f"{r.robot} {r.value:.0f}" for r in per.itertuples() if r.robot != "all")
+        parts.append(counts)
+    imported = (about.get("imported") or {}).get("robots") or []
+    lines = [
+        "# stepcast: footstep prediction on KidSize robots",
+        "",
+        f'The experiments of "Learning Footstep Prediction from Motion Capture" (RoboCup 2010, '
+        f"Sec. 7) on simulated robots: {config['minutes']:g} minutes of random commands per robot, "
+        f"seed {config['seed']}, stepcast {about['stepcast']}. Usable steps: "
+        f"{'; '.join(parts)} (the paper had about 3000).",
+        "",
+        "Errors are the distance between predicted and measured footstep position in the support "
+        "foot's frame, and the absolute yaw difference, against the motion capture. The paper's "
+        "q_x is called *lateral* here, its q_y *sagittal* or forward, and θ *yaw*; every table "
+        "and figure uses these names. Brackets are 95 % intervals; how they are made, and every "
+        'other choice the report makes, is under "Choices" at the end.',
+    ]
+    if imported:
+        lines += [
+            "",
+            f"Beside ariane and conny (stepcast's robots): {', '.join(imported)}, from the ROBOTIS "
+            "OP3's published MuJoCo model with its own masses, joints and servos and the OP3 gait "
+            "of `robot/op3.toml`; they share one gait, so the paper's experiments run on them as "
+            "on ariane and conny, transfer between them included. Their rows are in the same "
+            "tables; they walk open loop only.",
+        ]
+    return lines
+
+
+def _claims(t: pd.DataFrame) -> list[str]:
+    rows = [
+        [str(i), c.claim, c.paper, c.ours, f"**{c.verdict}**: {c.reason}", c.rule]
+        for i, c in enumerate(paper_claims(t), 1)
+    ]
+    return [
+        "",
+        "## The paper's claims",
+        "",
+        "Each verdict comes from the rule in its row, applied to the tables below.",
+        '<div class="wrap">',
+        *_table(["#", "claim", "paper", "ours", "verdict", "rule"], rows),
+        "</div>",
+    ]
+
+
+def _prediction(t: pd.DataFrame, shown: set[str]) -> list[str]:
+    """One section of the report, in reading order (long on purpose: its tables and its
+    sentences, each made from the rows it reads)."""
+    rows, yaw = [], []
+    for group in _groups(t):
+        mine = _rows(t, section="prediction", group=group)
+        keys = mine[["robot", "folds", "detail"]].drop_duplicates()
+        for robot, folds, detail in keys.itertuples(index=False):
+            at = _rows(mine, robot=robot, folds=folds, detail=detail)
+            label, folds_label = _data_label(t, group, robot, folds, detail)
+            diff = _get(at, model="learned vs kinematic", metric="position_difference_cm")
+            rows.append(
+                [label, folds_label]
+                + [_ci(_get(at, model=n, metric="position_mean_cm")) for n in PREDICTORS]
+                + [_ci(diff, sign=True), _verdict(diff)]
+            )
+            yaw.append(
+                [label, folds_label]
+                + [_ci(_get(at, model=n, metric="yaw_mean_deg")) for n in PREDICTORS]
+            )
+    lines = [
+        "",
+        "## Prediction error (paper Sec. 7)",
+        "",
+        "The paper's table: every predictor on the full set and on each robot alone, by 4-fold "
+        "cross-validation (the paper's random folds, and folds of contiguous time: a quarter of "
+        "each session), and transferred (trained on random steps of the other robot). Mean "
+        "position error [cm]; the last columns pair the learned lines with the kinematic model "
+        "on the same steps (learned - kinematic; **beats**: the interval is below 0).",
+        *_table(["data", "folds", *PREDICTORS, "learned - kinematic [cm]", "verdict"], rows),
+        "Mean yaw error [deg], the same rows:",
+        *_table(["data", "folds", *PREDICTORS], yaw),
+    ]
+    for group in _groups(t):
+        keys = {"section": "prediction", "group": group, "robot": "all", "model": "learned"}
+        a = _get(t, folds="random", metric="position_mean_cm", **keys)
+        b = _get(t, folds="blocks", metric="position_mean_cm", **keys)
+        if a is not None and b is not None:
+            share = (b["value"] - a["value"]) / b["value"]
+            label = _robot_label(t, group, "all")
+            lines += [
+                f"{label}: random folds give the learned lines {a['value']:.2f} cm, folds of "
+                f"contiguous time {b['value']:.2f} cm: the random folds' error is "
+                f"{abs(share):.0%} {'lower' if share > 0 else 'higher'}.",
+                "",
+            ]
+    lines += _figure(
+        "prediction_comparison.png",
+        "Kinematic against learned error per experiment, 95 % intervals (paper Fig. 8, lower right)",
+        shown,
+    )
+    lines += _figure(
+        "fig8_fitted_lines.png",
+        "Data and fitted lines, +-1 sigma (paper Fig. 8), ariane and conny",
+        shown,
+    )
+    lines += _figure(
+        "fig9_working_spaces.png",
+        "Working spaces of the feet, coloured by the learned error (paper Fig. 9), ariane and conny",
+        shown,
+    )
+    return lines
+
+
+def _data_label(
+    t: pd.DataFrame, group: str, robot: str, folds: str, detail: str
+) -> tuple[str, str]:
+    """A row of the paper's table: (data, folds), the transfer's training set with its folds."""
+    if folds == "transfer" and detail.startswith("trained on "):
+        return _robot_label(t, group, robot), f"transfer ({detail.split()[2]} steps)"
+    return _robot_label(t, group, robot) + (f", {detail}" if detail else ""), folds
+
+
+def _baselines(t: pd.DataFrame) -> list[str]:
+    learned = [n for n in BASELINE_PREDICTORS if n not in ("kinematic", "calibrated kinematic")]
+    errors, pairs = [], []
+    for group in _groups(t):
+        mine = _rows(t, section="baseline", group=group)
+        keys = mine[["robot", "folds", "detail"]].drop_duplicates()
+        for robot, folds, detail in keys.itertuples(index=False):
+            at = _rows(mine, robot=robot, folds=folds, detail=detail)
+            data = list(_data_label(t, group, robot, folds, detail))
+            errors.append(
+                data
+                + [_ci(_get(at, model=n, metric="position_mean_cm")) for n in BASELINE_PREDICTORS]
+            )
+            cells = []
+            for n in learned:
+                d = _get(at, model=f"{n} vs calibrated kinematic", metric="position_difference_cm")
+                cells.append(f"{_ci(d, sign=True)} {_verdict(d)}")
+            pairs.append(data + cells)
+    if not errors:
+        return []
+    return [
+        "",
+        "## The paper's table with a calibrated kinematic model",
+        "",
+        "The same folds. *Calibrated kinematic* is the kinematic model plus a constant offset per "
+        "axis fitted on the training folds: the strongest simple baseline. *linear (3 leg "
+        "angles)* fits each axis on all three leg angles, *hybrid* the kinematic prediction plus "
+        "a linear correction. Mean position error [cm]:",
+        *_table(["data", "folds", *BASELINE_PREDICTORS], errors),
+        "Each learned model minus the calibrated kinematic one on the same steps [cm], with its "
+        "paired interval and verdict:",
+        *_table(["data", "folds", *(f"{n} - calibrated" for n in learned)], pairs),
+    ]
+
+
+def _exhaustion(t: pd.DataFrame, shown: set[str]) -> list[str]:
+    lines = [
+        "",
+        "## Does the linear model exhaust the data? (paper Table 1, eq. 15)",
+        "",
+        "Pearson r between the lines' residual on each axis and the stepping leg's angles: the "
+        "paper's Table 1, ours with the lines fitted on every step (in-sample), and held out "
+        "(each step's residual from the lines fitted on the other three quarters of time; Fisher "
+        "interval). In-sample, a residual is uncorrelated with its own line's angle by "
+        "construction.",
+    ]
+    for group in _groups(t):
+        mine = _rows(t, section="correlation", group=group, metric="pearson_r")
+        rows = []
+        for axis, by in PAPER_TABLE_1.items():
+            for angle, paper in by.items():
+                inside = _get(mine, folds="in-sample", target=axis, detail=angle)
+                held = _get(mine, folds="blocks", target=axis, detail=angle)
+                rows.append(
+                    [axis, angle, f"{paper:.3f}", _ci(inside, sign=True), _ci(held, sign=True)]
+                    if group == DESIGNED
+                    else [axis, angle, "", _ci(inside, sign=True), _ci(held, sign=True)]
+                )
+        lines += [
+            "",
+            f"**{_robot_label(t, group, 'all')}**",
+            *_table(["residual", "leg angle", "paper", "in-sample", "held out"], rows),
+        ]
+    lines += [
+        "Richer models on the same folds (contiguous time): mean position error [cm], and each "
+        "minus the paper's lines on the same steps.",
+    ]
+    for group in _groups(t):
+        mine = _rows(t, section="models", group=group)
+        names = [n for n in dict.fromkeys(mine["model"]) if " vs " not in n]
+        rows = []
+        for n in names:
+            d = _get(mine, model=f"{n} vs linear (paper)", metric="position_difference_cm")
+            rows.append(
+                [
+                    n,
+                    _ci(_get(mine, model=n, metric="position_mean_cm")),
+                    _ci(d, sign=True),
+                    _verdict(d),
+                ]
+            )
+        lines += [
+            "",
+            f"**{_robot_label(t, group, 'all')}**",
+            *_table(["model", "error [cm]", "minus the lines [cm]", "verdict"], rows),
+            *_exhaustion_sentence(t, group),
+        ]
+    return lines + _figure(
+        "error_vs_training_size.png",
+        "Learned error against training-set size (held-out last quarter of time)",
+        shown,
+    )
+
+
+def _exhaustion_sentence(t: pd.DataFrame, group: str) -> list[str]:
+    mine = _rows(t, section="models", group=group)
+    diffs = mine[mine["metric"] == "position_difference_cm"]
+    better = diffs[diffs["high"] < 0]
+    held = _rows(t, section="correlation", group=group, folds="blocks", metric="pearson_r")
+    if better.empty:
+        return ["No richer model here beats the paper's lines on the same steps.", ""]
+    best = better.iloc[int(np.argmin(better["value"].to_numpy()))]
+    top = held.iloc[int(np.argmax(np.abs(held["value"].to_numpy())))] if len(held) else None
+    where = (
+        f" The largest held-out correlation is the {top['target']} residual with the leg "
+        f"{top['detail']} (r = {top['value']:+.2f}): what a 1-D line per axis cannot represent."
+        if top is not None and abs(top["value"]) > 0.3
+        else ""
+    )
+    return [
+        f"The best, '{best['model'].removesuffix(' vs linear (paper)')}', is "
+        f"{-best['value']:.2f} cm better than the lines (interval "
+        f"[{-best['high']:.2f}, {-best['low']:.2f}] cm).{where}",
+        "",
+    ]
+
+
+def _step_size(t: pd.DataFrame, shown: set[str]) -> list[str]:
+    rows = []
+    for group in _groups(t):
+        mine = _rows(t, section="step_size", group=group)
+
+        def value(metric: str, model: str = "", _m: pd.DataFrame = mine) -> pd.Series | None:
+            return _get(_m, metric=metric, model=model)
+
+        shares = ", ".join(
+            f"{n} {100 * value('error_share', n)['value']:.0f} %"
+            for n in PREDICTORS
+            if value("error_share", n) is not None
+        )
+        rows.append(
+            [
+                _robot_label(t, group, "all"),
+                _num(value("paper_sense_mean_cm")["value"], 1),
+                _num(value("zero_step_cm")["value"], 1),
+                _num(value("working_space_cm")["value"], 1),
+                _num(value("mean_cm")["value"], 1),
+                shares,
+                _ci(value("spearman_rho", "learned"), sign=True),
+            ]
+        )
+    return [
+        "",
+        "## Step size",
+        "",
+        "In the paper's sense a step is |p|, from the support foot to the landing foot (the "
+        "paper: 14.4 cm mean, 12 cm at g = 0, a working space about 20 cm across per foot). The "
+        "step size from the halt pose is |p - p_halt|, how far the command moved the foot; each "
+        "predictor's in-sample error as a share of it, and Spearman's rho of the learned error "
+        "with it.",
+        *_table(
+            [
+                "robots",
+                "mean \\|p\\| [cm]",
+                "\\|p\\| at g = 0 [cm]",
+                "working space [cm]",
+                "mean \\|p - p_halt\\| [cm]",
+                "error / \\|p - p_halt\\|",
+                "rho (learned)",
+            ],
+            rows,
+        ),
+        *_figure(
+            "error_vs_step_size.png",
+            "Mean error against step size, in-sample (ariane and conny)",
+            shown,
+        ),
+    ]
+
+
+def _dead_reckoning(t: pd.DataFrame, shown: set[str]) -> list[str]:
+    dr = _rows(t, section="dead_reckoning")
+    if dr.empty:
+        return []
+    lines = [
+        "",
+        "## Dead reckoning: drift against horizon (time-block cross-validated)",
+        "",
+        "Each model is fitted on three quarters of a robot's session and chained on the fourth: "
+        "*paper* models chain p = T(q) from the support foot, *footprint* models the landing "
+        "foot's pose from where the other foot landed. Mean position [cm] / heading [deg] error "
+        "after each horizon.",
+    ]
+    goal_rows = []
+    for robot in dict.fromkeys(dr["robot"]):
+        mine = _rows(dr, robot=robot)
+        horizons = [d for d in dict.fromkeys(mine["detail"]) if "," not in d]
+        models = list(dict.fromkeys(mine["model"] + "/" + mine["target"]))
+        rows = []
+        for name in models:
+            model, target = name.split("/")
+            at = _rows(mine, model=model, target=target)
+            cells = []
+            for h in horizons:
+                p = _get(at, detail=h, metric="position_mean_cm")
+                y = _get(at, detail=h, metric="yaw_mean_deg")
+                cells.append(f"{_num(p['value'], 1)} / {_num(y['value'], 1)}" if p["n"] else "-")
+            rows.append([name, *cells])
+            if name != "kinematic/paper":
+                pr = _get(at, detail="5 s", metric="position_ratio_to_kinematic")
+                yr = _get(at, detail="5 s", metric="yaw_ratio_to_kinematic")
+                if pr is not None and yr is not None:
+                    goal_rows.append([robot, name, _ci(pr), _ci(yr), _goal(pr, yr)])
+        lines += [
+            "",
+            f"**{robot}**",
+            *_table(["model/target", *horizons], rows),
+        ]
+    lines += [
+        f"The 5-s drift against the kinematic model's, on the same windows (ratio of means; goal: "
+        f"at most {DRIFT_GOAL:g} in both):",
+        *_table(
+            ["robot", "model/target", "position ratio", "heading ratio", f"goal {DRIFT_GOAL:g} x"],
+            goal_rows,
+        ),
+        *_figure(
+            "dead_reckoning.png",
+            "Dead reckoning: drift against horizon, every robot (time-block cross-validated; shared axes per row)",
+            shown,
+        ),
+    ]
+    return lines + _regions(dr) + _drift_limits(t)
+
+
+def _goal(pr: pd.Series, yr: pd.Series) -> str:
+    """Reached where both intervals lie at or below the goal, missed where either lies above."""
+    if pr["high"] <= DRIFT_GOAL and yr["high"] <= DRIFT_GOAL:
+        return "**reached**"
+    above = [q for q, r in (("position", pr), ("heading", yr)) if r["low"] > DRIFT_GOAL]
+    return f"missed ({' and '.join(above)})" if above else "undecided (an interval spans it)"
+
+
+def _regions(dr: pd.DataFrame) -> list[str]:
+    rows = []
+    for robot in dict.fromkeys(dr["robot"]):
+        mine = _rows(dr, robot=robot, metric="position_mean_cm")
+        for name in dict.fromkeys(mine["model"] + "/" + mine["target"]):
+            model, target = name.split("/")
+            at = _rows(mine, model=model, target=target)
+            cells = []
+            for region in ("straight", "lateral", "turning", "mixed"):
+                r = _get(at, detail=f"5 s, {region}")
+                cells.append(
+                    f"{_num(r['value'], 1)} ({r['n']:.0f})" if r is not None and r["n"] else "-"
+                )
+            rows.append([robot, name, *cells])
+    return [
+        "5-s position drift [cm] per command region (windows):",
+        *_table(["robot", "model/target", "straight", "lateral", "turning", "mixed"], rows),
+    ]
+
+
+def _drift_limits(t: pd.DataFrame) -> list[str]:
+    lim = _rows(t, section="drift_limits")
+    if lim.empty:
+        return []
+    lines = [
+        "### What limits dead reckoning",
+        "",
+        "Chaining sums the footprints' errors, so what drift sees is the error of a stride (two "
+        "consecutive steps, one of each leg). Per-step residuals of the footprint models (time-"
+        "block cross-validated), the correlation of consecutive steps' yaw errors, and the "
+        "stride's error; *hybrid + boosted trees* adds gradient-boosted trees on the hybrid's "
+        "residual from the command at the step and the two before, the leg and the step "
+        "interval: what a function of the command history can still explain.",
+    ]
+    rows = []
+    for robot in dict.fromkeys(lim["robot"]):
+        mine = _rows(lim, robot=robot)
+        for name in dict.fromkeys((mine["model"] + "/" + mine["target"])[mine["model"] != ""]):
+            model, target = name.split("/") if "/" in name else (name, "")
+            at = _rows(mine, model=model, target=target)
+
+            def v(metric: str, digits: int = 2, sign: bool = False, _at: pd.DataFrame = at) -> str:
+                r = _get(_at, metric=metric)
+                return _num(r["value"], digits, sign) if r is not None else "-"
+
+            rows.append(
+                [robot, name.rstrip("/"), v("position_mean_cm"), v("yaw_sd_deg"), v("yaw_lag1", sign=True),
+                 v("stride_yaw_sd_deg"), v("stride_position_sd_cm")]
+            )  # fmt: skip
+    lines += _table(
+        ["robot", "model", "per step: position [cm]", "yaw sd [deg]", "lag-1 r (yaw)",
+         "stride: yaw sd [deg]", "position sd [cm]"],
+        rows,
+    )  # fmt: skip
+    for robot in dict.fromkeys(lim["robot"]):
+        lines += _limits_sentence(_rows(lim, robot=robot), robot)
+    return lines
+
+
+def _limits_sentence(lim: pd.DataFrame, robot: str) -> list[str]:
+    """What the numbers say of one robot's drift: whether the kinematic error alternates
+    between the legs (a negative lag-1 r whose stride cancels), and whether the command history
+    explains more (the boosted trees' stride yaw against the hybrid's)."""
+
+    def value(model: str, metric: str) -> float:
+        r = _get(lim, model=model, metric=metric, target="footprint" if "/" not in model else "")
+        return float(r["value"]) if r is not None else math.nan
+
+    kin_lag = value("kinematic", "yaw_lag1")
+    kin_step, kin_stride = value("kinematic", "yaw_sd_deg"), value("kinematic", "stride_yaw_sd_deg")
+    hyb_stride = value("hybrid", "stride_yaw_sd_deg")
+    trees = _get(lim, model="hybrid + boosted trees", metric="stride_yaw_sd_deg")
+    out = []
+    if np.isfinite(kin_lag):
+        independent = kin_step * math.sqrt(2)  # the stride of independent steps
+        if kin_lag < -0.2:
+            out.append(
+                f"On {robot} the kinematic model's yaw error alternates between the legs (lag-1 "
+                f"r = {kin_lag:+.2f}): its stride error, {kin_stride:.2f}°, is below the "
+                f"{independent:.2f}° of independent steps, so part of its per-step error cancels "
+                f"and never reaches the heading."
+            )
+        else:
+            out.append(
+                f"On {robot} consecutive yaw errors of the kinematic model are "
+                f"{'positively correlated' if kin_lag > 0.2 else 'nearly independent'} (lag-1 r = "
+                f"{kin_lag:+.2f}): its stride error ({kin_stride:.2f}°) is "
+                f"{'above' if kin_stride > independent else 'about'} that of independent steps "
+                f"({independent:.2f}°), and reaches the heading."
+            )
+    if trees is not None and np.isfinite(hyb_stride):
+        gain = 1 - trees["value"] / hyb_stride
+        out.append(
+            f"The command history explains {'little' if gain < 0.1 else 'part'} of the rest: the "
+            f"boosted trees change the hybrid's stride yaw error by {-gain:+.0%} "
+            f"({hyb_stride:.2f}° -> {trees['value']:.2f}°)"
+            + (
+                "; what remains needs the robot's own state (trunk attitude, joint angles), "
+                "which a predictor of the command F(g, phase) does not see."
+                if gain < 0.1
+                else "."
+            )
+        )
+    return ["", " ".join(out), ""] if out else []
+
+
+def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
+    """One section of the report, in reading order (long on purpose: its tables and its
+    sentences, each made from the rows it reads)."""
+    plan = _rows(t, section="planning")
+    if plan.empty:
+        return []
+    low, high = TARGET_DISTANCE
+    config = about["config"]
+    fb = about.get("feedback")
+    rows, tighter, pairs = [], [], []
+    for (robot, mode), mine in plan.groupby(["robot", "mode"], sort=False):
+        for method in [m for m in METHODS if (mine["model"] == m).any()]:
+            at = _rows(mine, model=method)
+
+            def v(
+                metric: str, digits: int = 2, detail: str = "", _at: pd.DataFrame = at
+            ) -> pd.Series:
+                return _get(_at, metric=metric, detail=detail)
+
+            rows.append(
+                [robot, mode, method, _ci(v("hit_share"), 0, 100), f"{v('falls')['value']:.0f}",
+                 _num(100 * v("hit_share_standing")["value"], 0),
+                 f"{_num(v('position_mean_cm')['value'])} / {_num(v('position_p95_cm')['value'])}",
+                 f"{_num(v('yaw_mean_deg')['value'])} / {_num(v('yaw_p95_deg')['value'])}",
+                 _num(v("steps_median")["value"], 0)]
+            )  # fmt: skip
+            tighter.append(
+                [robot, mode, method]
+                + [
+                    _num(100 * v("hit_share", detail=f"within {cm:g} cm")["value"], 0)
+                    for cm in TIGHTER_CM
+                ]
+            )
+        for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
+            pairs.append([robot, mode, r.model, _ci(pd.Series(r._asdict()), 0, 100, sign=True),
+                          _verdict(pd.Series(r._asdict()), lower_is_better=False)])  # fmt: skip
+    walked = {(r, m) for r, m in plan[["robot", "mode"]].itertuples(index=False)}
+    missing = [
+        f"{robot} {mode}: {', '.join(m for m in METHODS if not ((plan['robot'] == robot) & (plan['mode'] == mode) & (plan['model'] == m)).any())}"
+        for robot, mode in sorted(walked)
+        if not all(
+            ((plan["robot"] == robot) & (plan["mode"] == mode) & (plan["model"] == m)).any()
+            for m in METHODS
+        )
+    ]
+    limit = f" (|g|_1 up to {fb['command_limit']:g} with feedback)" if fb else ""
+    lines = [
+        "",
+        "## Footstep planning to a target (beyond the paper)",
+        "",
+        f"{config['planning_targets']} random targets per robot and mode, {low:g}-{high:g} m away "
+        f"with any heading, for either foot; walked in closed loop{limit}, re-planning from every "
+        f"measured footstep. The planner's learned model is {PLANNER_MODEL}. A hit is within "
+        f"{100 * HIT_POSITION:g} cm (half a tennis ball) and {np.degrees(HIT_YAW):g}°; a fall is "
+        "a miss. Hits with the exact binomial 95 % interval; position and heading error of the "
+        "walks that arrived, mean / 95th percentile.",
+        *_table(
+            [
+                "robot",
+                "mode",
+                "method",
+                "hit [%]",
+                "falls",
+                "hit, walks that did not fall [%]",
+                "position [cm]",
+                "heading [deg]",
+                "steps (median)",
+            ],
+            rows,
+        ),
+    ]
+    if missing:
+        lines += [f"Not walked (to keep the run short): {'; '.join(missing)}.", ""]
+    lines += [
+        "Methods on the same targets: the difference of hit shares [percentage points] with the "
+        "paired bootstrap interval over targets.",
+        *_table(["robot", "mode", "A vs B", "A - B [pp]", "verdict"], pairs),
+        f"The same walks at tighter position tolerances (heading within {np.degrees(HIT_YAW):g}°), "
+        "hits [%]:",
+        *_table(["robot", "mode", "method", *(f"within {cm:g} cm" for cm in TIGHTER_CM)], tighter),
+        *_figure(
+            "planning.png",
+            f"Final foot position error of every target, every robot and mode (dashed: {100 * HIT_POSITION:g} cm, a hit)",
+            shown,
+        ),
+    ]
+    return lines
+
+
+def _feedback(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
+    """One section of the report, in reading order (long on purpose: its tables and its
+    sentences, each made from the rows it reads)."""
+    fb = about.get("feedback")
+    modes = _rows(t, section="modes")
+    if fb is None or modes.empty:
+        return []
+    gains = ", ".join(
+        f"{k.removeprefix('feedback_')} {v:g}" for k, v in sorted(fb["gains"].items())
+    )
+    walked = _rows(t, section="walked", group=DESIGNED)
+    falls = [
+        [robot, mode] + [_num(_get(walked, robot=robot, mode=mode, metric=m)["value"], 0)
+                         for m in ("falls", "stumbles", "steps")]
+        for robot in dict.fromkeys(walked["robot"]) for mode in MODES
+        if _get(walked, robot=robot, mode=mode, metric="falls") is not None
+    ]  # fmt: skip
+    rows, pairs = [], []
+    for robot in dict.fromkeys(modes["robot"]):
+        mine = _rows(modes, robot=robot)
+        names = [n for n in dict.fromkeys(mine["model"] + "/" + mine["target"]) if " vs " not in n]
+        for name in names:
+            model, target = name.split("/")
+            at = _rows(mine, model=model, target=target)
+            cells = [
+                _ci(_get(at, mode=mode, detail=detail, metric="position_mean_cm"))
+                for detail in ("per step", "5 s")
+                for mode in MODES
+            ]
+            rows.append([robot, name, *cells])
+        for r in mine[mine["metric"] == "position_difference_cm"].itertuples():
+            s = pd.Series(r._asdict())
+            pairs.append([robot, r.mode, r.model, _ci(s, sign=True), _verdict(s)])
+    inputs = _rows(t, section="inputs")
+    input_rows = []
+    for (robot, target), mine in inputs.groupby(["robot", "target"], sort=False):
+        alone = _rows(mine, model="hybrid + one input", metric="position_mean_cm").sort_values(
+            "value"
+        )
+        best = "; ".join(
+            f"{r.detail} {r.value:.2f} cm ("
+            + ", ".join(
+                _num(
+                    _get(mine, model="hybrid", detail=r.detail, metric=f"pearson_r_{a}")["value"],
+                    2,
+                    True,
+                )
+                for a in ("sagittal", "lateral", "yaw")
+            )
+            + ")"
+            for r in alone.head(3).itertuples()
+        )
+        input_rows.append(
+            [robot, target, _ci(_get(mine, model="hybrid", detail="", metric="position_mean_cm")),
+             _ci(_get(mine, model="hybrid + every input", metric="position_mean_cm")), best]
+        )  # fmt: skip
+    return [
+        "",
+        "## Trunk-attitude feedback beside the open loop (beyond the paper)",
+        "",
+        "Each robot walked the same commands (the same seed) a second time with the gait's "
+        "trunk-attitude feedback on (docs/gait.md): the IMU's roll and pitch (20 ms late, biased "
+        f"and noisy) correct the leg and foot angles. Gains: {gains}.",
+        *_table(["robot", "mode", "falls", "stumbles", "steps"], falls),
+        "Every model fitted on each mode's own steps, cross-validated on contiguous time blocks: "
+        "mean position error [cm] per step (against each model's own target: *paper* p = T(q), "
+        "*footprint* the foot from the other foot's landing) and after 5 s of chained steps.",
+        *_table(
+            [
+                "robot",
+                "model/target",
+                "per step, open loop",
+                "per step, feedback",
+                "5-s drift, open loop",
+                "5-s drift, feedback",
+            ],
+            rows,
+        ),
+        "Learned against baseline models of the same target, on the same steps (learned - "
+        "baseline [cm]):",
+        *_table(["robot", "mode", "A vs B", "A - B [cm]", "verdict"], pairs),
+        "Which feedback inputs matter (feedback on): the hybrid model plus a linear term in the "
+        "feedback corrections, all together and each alone, cross-validated; the three that help "
+        "most alone, with the correlation r of the hybrid's residual with the input (sagittal, "
+        "lateral, yaw). Inputs the gains hold at 0 are left out.",
+        *_table(
+            ["robot", "target", "hybrid [cm]", "with every input [cm]", "the three best alone"],
+            input_rows,
+        ),
+        *_figure(
+            "feedback.png",
+            "Open loop beside feedback: per-step error and 5-s drift of every model (shared axes per row)",
+            shown,
+        ),
+    ]
+
+
+def _detection(t: pd.DataFrame) -> list[str]:
+    det = _rows(t, section="detection")
+    rows = []
+    for (session, _mode), mine in det.groupby(["detail", "mode"], sort=False):
+        for model, label in (("paper", "paper (τ = 1 s)"), ("stepcast", "stepcast (τ = 0.01 s)")):
+            at = _rows(mine, model=model)
+
+            def v(metric: str, digits: int = 3, _at: pd.DataFrame = at) -> str:
+                r = _get(_at, metric=metric)
+                return _num(r["value"], digits) if r is not None else "-"
+
+            rows.append(
+                [session, label, v("detected", 0), v("precision"), v("recall"), v("recall_observable"),
+                 v("timing_median_frames", 0), v("position_median_mm", 1), v("yaw_median_deg", 2)]
+            )  # fmt: skip
+    return [
+        "",
+        "## Step detection against ground truth (paper eq. 9)",
+        "",
+        "A step is an interval where |h_l - h_r| + τ |v_l - v_r| is below 0.01 m. The paper adds "
+        "heights and velocities as they are (τ = 1 s); stepcast weighs velocity by τ = 0.01 s. "
+        "Both are measured against the simulator's true touch-downs; recall over every true "
+        "step, and over those the capture could see. Timing [frames], footstep position [mm] and "
+        "yaw [deg]: medians over matched steps.",
+        *_detection_sentence(det),
+        *_table(
+            [
+                "session",
+                "weighting",
+                "detected",
+                "precision",
+                "recall",
+                "recall (seen)",
+                "timing",
+                "position",
+                "yaw",
+            ],
+            rows,
+        ),
+    ]
+
+
+def _detection_sentence(det: pd.DataFrame) -> list[str]:
+    recall = det[det["metric"] == "recall"].groupby("model")["value"].mean()
+    if not {"paper", "stepcast"} <= set(recall.index):
+        return []
+    paper, ours = recall["paper"], recall["stepcast"]
+    better = (
+        "stepcast's weighting" if ours > paper else "the paper's" if paper > ours else "neither"
+    )
+    return [
+        "",
+        f"Mean recall: {paper:.3f} with the paper's weighting, {ours:.3f} with stepcast's: "
+        f"{better} finds more of the true steps.",
+    ]
+
+
+def _choices() -> list[str]:
+    return [
+        "",
+        "## Choices",
+        "",
+        f"- **Intervals.** A mean over steps: block bootstrap, the steps cut into spans of "
+        f"{BLOCK_SECONDS:g} s of one session, {RESAMPLES} resamples, percentile interval. Two "
+        "models on the same steps: the same bootstrap of their per-step difference (paired). "
+        "Drift: windows resampled by the span they start in; ratios as ratios of means. Hits: "
+        "exact binomial; two methods on the same targets: bootstrap of the paired difference. "
+        "Correlations: Fisher z (steps taken as independent). **beats** only where the paired "
+        "interval excludes 0; otherwise **tie**.",
+        f"- **The planner's model**: {PLANNER_MODEL} (it chains from where each foot landed, "
+        "which is what the closed loop measures), against the kinematic model and a naive "
+        "controller.",
+        "- **Step detection**: eq. 9 with velocity weighted by τ = 0.01 s; the paper's τ = 1 s "
+        "is measured beside it in the detection table.",
+        "- **In-sample or cross-validated**: the fitted lines and their R^2, Fig. 8 and 9, the "
+        "step-size shares and rho, and Table 1's in-sample column are on the steps the lines "
+        "were fitted on; every other error is cross-validated (the paper's random folds, folds "
+        "of contiguous time, or transfer), per robot or pooled as its row says.",
+    ]
+
+
+def _times(times: dict[str, float] | None) -> list[str]:
+    if not times:
+        return []
+    return ["", "## Time of each stage", "", "| stage | seconds |", "|---|---|"] + [
+        f"| {stage} | {seconds:.1f} |" for stage, seconds in times.items()
+    ]
+
+
+def report_markdown(
+    table: pd.DataFrame,
+    about: dict[str, object],
+    times: dict[str, float] | None = None,
+    figures: set[str] | None = None,
+) -> str:
+    """The report of a results ``table`` (``report.tables``): every section in reading order,
+    each figure in ``figures`` (file names) next to its table."""
+    shown = set(figures or ())
+    sections = (
+        _introduction(table, about),
+        _claims(table),
+        _prediction(table, shown),
+        _baselines(table),
+        _exhaustion(table, shown),
+        _step_size(table, shown),
+        _dead_reckoning(table, shown),
+        _planning(table, about, shown),
+        _feedback(table, about, shown),
+        _detection(table),
+        _choices(),
+        _times(times),
+    )
+    return "\n".join(line for section in sections for line in section) + "\n"
+
+
+def markdown_to_html(markdown: str) -> str:
+    """A standalone HTML page of the Markdown (CommonMark with tables, by markdown-it-py)."""
+    from markdown_it import MarkdownIt
+
+    body = MarkdownIt("commonmark", {"html": True}).enable("table").render(markdown)
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>stepcast report</title>"
+        f"<style>{STYLE}</style></head><body>\n{body}</body></html>\n"
+    )
+
+
+def write_report(
+    folder: Path, table: pd.DataFrame, about: dict, times: dict[str, float] | None = None
+) -> None:
+    """``report.md`` and ``report.html`` in ``folder``, with the figures found in
+    ``folder/figures``."""
+    from stepcast.atomic import atomic_file
+
+    figures = {p.name for p in (Path(folder) / "figures").glob("*.png")}
+    markdown = report_markdown(table, about, times, figures)
+    for name, text in (("report.md", markdown), ("report.html", markdown_to_html(markdown))):
+        with atomic_file(Path(folder) / name) as tmp:
+            Path(tmp).write_text(text, encoding="utf-8")
+
+
+def render_results(folder: Path) -> Path:
+    """``report.md`` and ``report.html`` of a results folder again, from its ``metrics.json``
+    alone (the stage times are not in it, so the report has none); returns the HTML's path.
+    Raises ``ResultsTableError`` (one line) for a folder that is not one reproduce wrote."""
+    from stepcast.atomic import written_by_stepcast
+    from stepcast.report.tables import ResultsTableError, read_results
+
+    folder = Path(folder)
+    if not folder.is_dir() or not written_by_stepcast(folder):
+        raise ResultsTableError(
+            f"{str(folder)!r} is not a results folder stepcast wrote (`stepcast reproduce --out`)"
+        )
+    table, about = read_results(folder)
+    write_report(folder, table, about)
+    return folder / "report.html"
 
 
 def write_figures(folder: Path, results: Results) -> None:
     """Every figure of the report, as PNG files in ``folder`` (created).
 
-    Long on purpose: the report's figures, one block each, in the report's order.
+    Long on purpose: one block per figure, in the report's order.
     """
     import matplotlib.pyplot as plt
 
+    from stepcast.predict.validation import step_arrays
     from stepcast.report.figures import (
         plot_drift,
         plot_error_vs_step_size,
@@ -57,13 +937,18 @@ def write_figures(folder: Path, results: Results) -> None:
         plot_fitted_line,
         plot_learning_curve,
         plot_planning,
+        plot_prediction_comparison,
         plot_working_space,
         save_figure,
     )
 
+    folder = Path(folder)
     folder.mkdir()
-    steps, ex = results.steps, results.experiments
+    steps, ex, table = results.steps, results.experiments, results.table
     gait = next(iter(results.gaits.values()))
+    fig, ax = plt.subplots(figsize=(12, 4))
+    plot_prediction_comparison(table[table["section"] == "prediction"], ax)
+    save_figure(fig, folder / "prediction_comparison.png")
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for ax, axis in zip(axes, ("lateral", "sagittal", "yaw"), strict=True):
         plot_fitted_line(steps, gait, axis, ax)
@@ -82,656 +967,33 @@ def write_figures(folder: Path, results: Results) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     plot_error_vs_step_size(ex.sizes, {n: e[0] for n, e in ex.errors.items()}, ax)
     save_figure(fig, folder / "error_vs_step_size.png")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    plot_planning(results.planning.rows, axes)
-    save_figure(fig, folder / "planning.png")
-    robots = sorted(ex.dead_reckoning)
-    columns = max(1, len(robots))
+    walks = results.planning_walks()
     fig, axes = plt.subplots(
-        2, columns, figsize=(6 * columns, 8), squeeze=False, layout="constrained"
+        1, len(walks), figsize=(4.2 * len(walks), 4), sharex=True, sharey=True, squeeze=False
     )
+    plot_planning(walks, axes[0], METHODS)
+    save_figure(fig, folder / "planning.png")
+    dr = table[table["section"] == "dead_reckoning"]
+    robots = list(dict.fromkeys(dr["robot"]))
+    fig, axes = plt.subplots(
+        2, max(1, len(robots)), figsize=(4.5 * max(1, len(robots)), 8), squeeze=False,
+        sharex=True, sharey="row", layout="constrained",
+    )  # fmt: skip
     for column, robot in enumerate(robots):
         for row, quantity in enumerate(("position", "heading")):
-            plot_drift(ex.dead_reckoning[robot], axes[row, column], quantity)
+            plot_drift(dr[dr["robot"] == robot], axes[row, column], quantity)
             axes[row, column].set_title(f"{robot}: {quantity} drift")
     save_figure(fig, folder / "dead_reckoning.png")
-    feedback = results.metrics.get("feedback")
-    if feedback is not None:
-        robots = list(feedback["robots"])
+    modes = table[table["section"] == "modes"]
+    if len(modes):
+        robots = list(dict.fromkeys(modes["robot"]))
         fig, axes = plt.subplots(
-            2, len(robots), figsize=(6 * len(robots), 8), squeeze=False, layout="constrained"
-        )
+            2, len(robots), figsize=(6 * len(robots), 8), squeeze=False, sharey="row",
+            layout="constrained",
+        )  # fmt: skip
         for column, robot in enumerate(robots):
-            for row, quantity in enumerate(("per_step", "drift_5s")):
-                plot_feedback(feedback["robots"][robot], quantity, axes[row, column])
-                title = "per-step error" if quantity == "per_step" else "5-s drift"
+            for row, detail in enumerate(("per step", "5 s")):
+                plot_feedback(modes[modes["robot"] == robot], detail, axes[row, column])
+                title = "per-step error" if detail == "per step" else "5-s drift"
                 axes[row, column].set_title(f"{robot}: {title}")
         save_figure(fig, folder / "feedback.png")
-
-
-def write_report(folder: Path, results: Results) -> None:
-    """``report.md`` and ``report.html`` in ``folder``."""
-    markdown = report_markdown(results)
-    (folder / "report.md").write_text(markdown, encoding="utf-8")
-    (folder / "report.html").write_text(markdown_to_html(markdown), encoding="utf-8")
-
-
-def report_markdown(results: Results) -> str:
-    m = results.metrics
-    targets = results.config.planning_targets
-
-    def planning(metrics: dict) -> list[str]:
-        return _planning(metrics, targets)
-
-    sections = (
-        _introduction(results),
-        _imported_introduction(m),
-        *(
-            _with_imported(section, m)
-            for section in (
-                _prediction,
-                _exhaustion,
-                _baselines,
-                _drift,
-                _dead_reckoning,
-                _step_size,
-                planning,
-            )
-        ),
-        _feedback(m),
-        _with_imported(_detection, m),
-        _figures(m),
-        _times(results.times),
-    )
-    return "\n".join(line for section in sections for line in section) + "\n"
-
-
-def _imported_introduction(m: dict) -> list[str]:
-    imported = m.get("imported")
-    if imported is None:
-        return []
-    robots = imported["robots"]
-    walked = ", ".join(
-        f"{name}: {w['falls']} falls in {w['steps']} steps"
-        for name, w in imported["walked"].items()
-    )
-    return [
-        "",
-        f"Beside them, robots nobody here designed: {', '.join(robots)}, from the ROBOTIS OP3's "
-        "published MuJoCo model (its own masses, inertias, joints and servos; the OP3's gait "
-        "settings in `robot/op3.toml`). They share one gait, so the paper's experiments run on "
-        "them as on ariane and conny, transfer between them included; their rows in each table "
-        f"are marked **{_label(robots)}** ({imported['steps']['usable']} usable steps; {walked}). "
-        "They walk open loop only.",
-    ]
-
-
-def _label(robots: list[str]) -> str:
-    return "OP3" if all(r == "op3" or r.startswith("op3:") for r in robots) else "imported"
-
-
-def _with_imported(section: Callable[[dict], list[str]], m: dict) -> list[str]:
-    """The section for ``m`` with the imported robots' (``m["imported"]``) results in it: each
-    table followed by the same table's rows for them, marked; blocks per robot (``**robot**``)
-    followed by theirs; text without a table followed by theirs, marked."""
-    lines = section(m)
-    imported = m.get("imported")
-    if imported is None:
-        return lines
-    label = f"**{_label(imported['robots'])}**"
-    theirs = dict(_segments(section(imported)))
-    out: list[str] = []
-    for heading, body in _segments(lines):
-        other = theirs.get(heading)
-        if other is None:
-            out += body
-        elif any(_ROBOT_BLOCK.match(line) for line in body):
-            first = next(i for i, line in enumerate(other) if _ROBOT_BLOCK.match(line))
-            out += [*body, "", *other[first:]]
-        elif any(line.startswith("|") for line in body):
-            out += _merge_tables(body, other, label)
-        else:
-            out += body
-            out += [
-                f"{label}: {line}" if line and not line.startswith("#") else line for line in other
-            ]
-    return out
-
-
-_ROBOT_BLOCK = re.compile(r"^\*\*[^*]+\*\*$")
-
-
-def _segments(lines: list[str]) -> list[tuple[str, list[str]]]:
-    """The lines cut at each heading: (heading, its lines with the heading)."""
-    segments: list[tuple[str, list[str]]] = []
-    for line in lines:
-        if line.startswith("#") or not segments:
-            segments.append((line if line.startswith("#") else "", []))
-        segments[-1][1].append(line)
-    return segments
-
-
-def _merge_tables(lines: list[str], other: list[str], label: str) -> list[str]:
-    """``lines`` with, after each table, the rows of the table in ``other`` with the same
-    header (in order), each marked with ``label``."""
-    extra = [run for is_table, run in _runs(other) if is_table]
-    merged: list[str] = []
-    for is_table, run in _runs(lines):
-        merged += run
-        match = next((t for t in extra if t[0] == run[0]), None) if is_table else None
-        if match is not None:
-            merged += [f"| {label} {row[1:].lstrip()}" for row in match[2:]]  # past the header
-            extra.remove(match)
-    return merged
-
-
-def _runs(lines: list[str]) -> list[tuple[bool, list[str]]]:
-    """``lines`` cut into runs of table rows and of other lines: (is a table, its lines)."""
-    return [
-        (is_table, list(run))
-        for is_table, run in itertools.groupby(lines, key=lambda line: line.startswith("|"))
-    ]
-
-
-def markdown_to_html(markdown: str) -> str:
-    """A standalone HTML page of the Markdown (CommonMark with tables, by markdown-it-py)."""
-    from markdown_it import MarkdownIt
-
-    body = MarkdownIt("commonmark").enable("table").render(markdown)
-    return (
-        "<!doctype html><html><head><meta charset='utf-8'><title>stepcast report</title>"
-        f"<style>{STYLE}</style></head><body>\n{body}</body></html>\n"
-    )
-
-
-def _cell(s: dict[str, float]) -> str:
-    return (
-        f"{s['position_mean_cm']:.2f} ± {s['position_std_cm']:.2f} cm, "
-        f"{s['yaw_mean_deg']:.2f} ± {s['yaw_std_deg']:.2f}°"
-    )
-
-
-def _introduction(results: Results) -> list[str]:
-    config, m = results.config, results.metrics
-    per_robot = ", ".join(f"{r}: {n}" for r, n in m["steps"]["per_robot"].items())
-    return [
-        "# stepcast: footstep prediction on KidSize robots",
-        "",
-        f"The paper's experiments (Sec. 7) on simulated robots {', '.join(config.robots)}: "
-        f"{config.minutes:g} minutes of random commands each, seed {config.seed}. "
-        f"{m['steps']['usable']} usable steps ({per_robot}; the paper had about 3000). Errors: "
-        "mean ± standard deviation of the footstep position (Euclidean, support foot frame) and "
-        "yaw, predicted against measured by motion capture.",
-    ]
-
-
-def _prediction(m: dict) -> list[str]:
-    lines = [
-        "",
-        "## Prediction error",
-        "",
-        "| data | folds | " + " | ".join(PREDICTORS) + " | learned error vs kinematic |",
-        "|---|---|" + "---|" * len(PREDICTORS) + "---|",
-    ]
-    for row in m["table"]:
-        gain = 1 - row["learned"]["position_mean_cm"] / row["kinematic"]["position_mean_cm"]
-        lines.append(
-            f"| {row['data']} | {row['folds']} | "
-            + " | ".join(_cell(row[n]) for n in PREDICTORS)
-            + f" | {100 * abs(gain):.0f} % {'lower' if gain > 0 else 'higher'} |"
-        )
-    full = {r["folds"]: r for r in m["table"] if r["data"] == "full set"}
-    if "random" in full and "blocks" in full:
-        a = full["random"]["learned"]["position_mean_cm"]
-        b = full["blocks"]["learned"]["position_mean_cm"]
-        lines += [
-            "",
-            f"The paper's random folds give the learned model {a:.2f} cm on the full set; folds "
-            f"of contiguous time give {b:.2f} cm: random folds flatter it by {100 * (b - a) / b:.0f} %.",
-        ]
-    return lines
-
-
-def _exhaustion(m: dict) -> list[str]:
-    lines = [
-        "",
-        "## Does the linear model exhaust the data?",
-        "",
-        "Residuals of the linear model against the stepping leg's angles (Pearson r, paper "
-        "Table 1): fitted on all the steps, and held out (each step's residual from the model "
-        "fitted on the other three blocks of time). The paper's own values are not shown: no "
-        "copy of its Table 1 was available to this project; compare by hand.",
-        "",
-        "| residual | roll | pitch | yaw | held out: roll | pitch | yaw |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    held = m.get("correlations_held_out") or {}
-    for axis, row in m["correlations"].items():
-        out = held.get(axis, {})
-        lines.append(
-            f"| {axis} | "
-            + " | ".join(f"{row[a]:+.2f}" for a in ("roll", "pitch", "yaw"))
-            + " | "
-            + " | ".join(f"{out[a]:+.2f}" if a in out else "-" for a in ("roll", "pitch", "yaw"))
-            + " |"
-        )
-    lines += ["", "Other models, same folds (contiguous time):", "", "| model | error |"]
-    lines += ["|---|---|"] + [f"| {name} | {_cell(s)} |" for name, s in m["models"].items()]
-    linear = m["models"]["linear (paper)"]["position_mean_cm"]
-    best_name, best = min(
-        ((n, s["position_mean_cm"]) for n, s in m["models"].items()), key=lambda x: x[1]
-    )
-    if best_name == "linear (paper)":
-        return [
-            *lines,
-            "",
-            "The paper's linear model is the best of these: it exhausts what these models find.",
-        ]
-    excess = 100 * (linear - best) / best
-    axis, angle, r = max(
-        ((a, g, v) for a, row in m["correlations"].items() for g, v in row.items()),
-        key=lambda x: abs(x[2]),
-    )
-    return [
-        *lines,
-        "",
-        f"The best model here is '{best_name}', {best:.2f} cm; the paper's lines are {excess:.0f} % "
-        f"above it{' (within 10 %)' if excess <= 10 else ''}. Where: the {axis} residual of the lines "
-        f"correlates with the stepping leg's {angle} (r = {r:+.2f}). The paper assumes each axis "
-        f"depends on one leg angle; on these robots a turning step (leg yaw) also moves the foot "
-        f"sideways, a coupling that independent 1-D lines cannot represent.",
-    ]
-
-
-def _drift(m: dict) -> list[str]:
-    lines = [
-        "",
-        "## Drift over 5 s of dead reckoning",
-        "",
-        "| predictor | windows | position | yaw |",
-        "|---|---|---|---|",
-    ]
-    return lines + [
-        f"| {name} | {d['windows']} | {d['position_mean_cm']:.1f} cm | {d['yaw_mean_deg']:.1f}° |"
-        for name, d in m["drift_5s"].items()
-    ]
-
-
-def _step_size(m: dict) -> list[str]:
-    share = m["step_size"]
-    paper = share["paper_sense_mean_cm"]
-    errors = {r: m["table"][0][r]["position_mean_cm"] for r in PREDICTORS} if m["table"] else {}
-    return [
-        "",
-        "## Step size",
-        "",
-        f"Mean step size (distance from the halt-pose footstep): {share['mean_cm']:.1f} cm. "
-        "Mean error as a share of it: "
-        + ", ".join(f"{n} {100 * share[f'{n}_error_share']:.0f} %" for n in PREDICTORS)
-        + ".",
-        "",
-        f"In the paper's sense, |p| from the support foot to the landing foot: {paper:.1f} cm "
-        f"(the paper's robots {share['paper_mean_cm']:g} cm); the zero step alone (the "
-        f"kinematic footstep at g = 0, the stance width) is {share['zero_step_cm']:.1f} cm "
-        f"(the paper's {share['paper_zero_step_cm']:g} cm). The full set's cross-validated "
-        "errors as a share of |p|: "
-        + ", ".join(f"{n} {100 * e / paper:.1f} %" for n, e in errors.items())
-        + ".",
-    ]
-
-
-def _baselines(m: dict) -> list[str]:
-    rows = m.get("baseline_table") or []
-    if not rows:
-        return []
-    names = list(BASELINE_PREDICTORS)
-    lines = [
-        "",
-        "## The paper's table with a calibrated kinematic model",
-        "",
-        "The same folds; *calibrated kinematic* is the kinematic model plus a constant offset per "
-        "axis fitted on the training folds, the strongest simple baseline; *linear* uses all three "
-        "leg angles per axis, *hybrid* the kinematic prediction plus a linear correction.",
-        "",
-        "| data | folds | " + " | ".join(names) + " | best learned beats calibrated? |",
-        "|---|---|" + "---|" * len(names) + "---|",
-    ]
-    learned = ("learned", "linear (3 leg angles)", "hybrid")
-    for row in rows:
-        best = min(learned, key=lambda n: row[n]["position_mean_cm"])
-        margin = row["calibrated kinematic"]["position_mean_cm"] - row[best]["position_mean_cm"]
-        verdict = (
-            f"yes ({best}, by {margin:.2f} cm)"
-            if margin > 0
-            else f"**no** ({best}, {margin:.2f} cm)"
-        )
-        lines.append(
-            f"| {row['data']} | {row['folds']} | "
-            + " | ".join(f"{row[n]['position_mean_cm']:.2f}" for n in names)
-            + f" | {verdict} |"
-        )
-    return [*lines, "", "Mean position error [cm] per step."]
-
-
-def _dead_reckoning(m: dict) -> list[str]:
-    dr = m.get("dead_reckoning") or {}
-    lines = [
-        "",
-        "## Dead reckoning: drift against horizon (time-block cross-validated)",
-        "",
-        "Each model is fitted on three contiguous quarters of a robot's session and chained on the "
-        "fourth; *paper* models chain p = T(q) from the support foot, *footprint* models chain the "
-        "landing foot's pose from where the other foot landed. Position [cm] / heading [deg] "
-        "after each horizon; the ratio to the kinematic model in brackets.",
-    ]
-    for robot, models in dr.items():
-        base = models["kinematic/paper"]
-        horizons = list(base)
-        lines += [
-            "",
-            f"**{robot}**",
-            "",
-            "| model/target | " + " | ".join(f"{h} s" for h in horizons) + " |",
-            "|---|" + "---|" * len(horizons),
-        ]
-        for name, by in models.items():
-            cells = []
-            for h in horizons:
-                r, k = by[h], base[h]
-                cells.append(
-                    f"{r['position_mean_cm']:.1f} / {r['yaw_mean_deg']:.1f} "
-                    f"({r['position_mean_cm'] / k['position_mean_cm']:.2f}, "
-                    f"{r['yaw_mean_deg'] / k['yaw_mean_deg']:.2f})"
-                    if r["windows"]
-                    else "-"
-                )
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        lines += [
-            "",
-            "Drift after 5 s per command region (cm / deg, windows):",
-            "",
-            "| model/target | straight | lateral | turning | mixed |",
-            "|---|---|---|---|---|",
-        ]
-        for name, by in models.items():
-            regions = by["5"]["regions"]
-            lines.append(
-                f"| {name} | "
-                + " | ".join(
-                    f"{v['position_mean_cm']:.1f} / {v['yaw_mean_deg']:.1f} ({v['windows']})"
-                    if v["windows"]
-                    else "-"
-                    for v in regions.values()
-                )
-                + " |"
-            )
-    return lines + _drift_verdict(dr) + _drift_limits(m.get("drift_limits") or {})
-
-
-#: The learned models of the dead-reckoning comparison (``experiments.DEAD_RECKONING_MODELS``).
-LEARNED_DR = ("lines/paper", "linear/footprint", "hybrid/footprint")
-DRIFT_GOAL = 0.8  # the learned model's 5-s drift against the kinematic model's, both quantities
-
-
-def _drift_verdict(dr: dict) -> list[str]:
-    lines = [
-        "",
-        f"Against the goal of at most {DRIFT_GOAL:g} x the kinematic model's 5-s drift:",
-        "",
-    ]
-    for robot, models in dr.items():
-        k = models["kinematic/paper"]["5"]
-        if not k["windows"]:
-            continue
-        ratios = {
-            n: (
-                models[n]["5"]["position_mean_cm"] / k["position_mean_cm"],
-                models[n]["5"]["yaw_mean_deg"] / k["yaw_mean_deg"],
-            )
-            for n in LEARNED_DR
-            if n in models
-        }
-        best = min(ratios, key=lambda n: sum(ratios[n]))  # position and heading alike
-        pos, yaw = ratios[best]
-        met = [q for q, r in (("position", pos), ("heading", yaw)) if r <= DRIFT_GOAL]
-        missed = [q for q, r in (("position", pos), ("heading", yaw)) if r > DRIFT_GOAL]
-        verdict = (
-            "reaches it"
-            if not missed
-            else f"reaches it in {' and '.join(met)} only"
-            if met
-            else "does not reach it"
-        )
-        lines.append(
-            f"- {robot}: the best learned model, {best}, drifts {pos:.2f} x in position and "
-            f"{yaw:.2f} x in heading: it {verdict}."
-        )
-    return lines
-
-
-def _drift_limits(limits: dict) -> list[str]:
-    if not limits:
-        return []
-    lines = [
-        "",
-        "### What limits dead reckoning",
-        "",
-        "Chaining sums the footprints' errors, so what drift sees is the error of a stride (two "
-        "consecutive steps, one of each leg), not of a step. Per-step residuals of the footprint "
-        "models (time-block cross-validated), the correlation of the yaw error of consecutive "
-        "steps, and the stride's error; the last row adds gradient-boosted trees on the hybrid's "
-        "residual from the command at the step and the two steps before, the leg and the step "
-        "interval: whatever a function of the command history can still explain.",
-        "",
-        "| robot | model | per step: position | yaw sd | lag-1 r (yaw) | stride: yaw sd | "
-        "position sd |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for robot, found in limits.items():
-        for name, r in found["models"].items():
-            lines.append(
-                f"| {robot} | {name} | {r['position_mean_cm']:.2f} cm | {r['yaw_sd_deg']:.2f}° | "
-                f"{r['yaw_lag1']:+.2f} | {r['stride_yaw_sd_deg']:.2f}° | "
-                f"{r['stride_position_sd_cm']:.2f} cm |"
-            )
-    for robot, found in limits.items():
-        strides = [r["stride_yaw_sd_deg"] for r in found["models"].values()]
-        kinematic = found["models"].get("kinematic/footprint", {})
-        lines += [
-            "",
-            f"On {robot} ({found['steps_per_5s']:.0f} steps in 5 s) the stride's yaw error is "
-            f"{min(strides):.2f}-{max(strides):.2f}° for every model: the learned models' gain "
-            "per step lies in the part of the kinematic error that alternates between the legs "
-            f"(lag-1 r = {kinematic.get('yaw_lag1', float('nan')):+.2f}) and cancels within a "
-            "stride, so it does not carry into heading drift.",
-        ]
-    lines += [
-        "",
-        "The heading noise that remains is not a function of the commands: a predictor that "
-        "would drift less must see the robot's own state (trunk attitude, joint angles), which "
-        "a feed-forward footstep predictor F(g, phase) does not have.",
-    ]
-    return lines
-
-
-def _planning(m: dict, targets: int) -> list[str]:
-    plan = m["planning"]["summary"]
-    low, high = TARGET_DISTANCE
-    lines = [
-        "",
-        "## Footstep planning to a target (beyond the paper)",
-        "",
-        f"{targets} random targets per robot, {low:g}-{high:g} m away with "
-        "any heading, for either foot; walked in closed loop, re-planning from every measured "
-        f"footstep. A hit is within {100 * HIT_POSITION:g} cm (half a tennis ball) and "
-        f"{np.degrees(HIT_YAW):g} degrees; a fall is a miss. The falls are the open-loop gait's; "
-        "the next column leaves them out.",
-        "",
-        "| robot | method | hit | falls | hit, walks that did not fall | position mean / p95 | heading mean / p95 | steps (median) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for robot, methods in plan.items():
-        for method, r in methods.items():
-            lines.append(
-                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
-                f"{100 * r['hit_share_standing']:.0f} % | "
-                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
-                f"{r['yaw_mean_deg']:.2f} / {r['yaw_p95_deg']:.2f}° | {r['steps_median']:.0f} |"
-            )
-    tighter = [f"{cm:g}" for cm in TIGHTER_CM]  # the keys of hit_share_within_cm
-    lines += [
-        "",
-        f"The same walks at tighter position tolerances (heading within {np.degrees(HIT_YAW):g} degrees):",
-        "",
-        "| robot | method | " + " | ".join(f"within {cm} cm" for cm in tighter) + " |",
-        "|---|---|" + "---|" * len(tighter),
-    ]
-    for robot, methods in plan.items():
-        for method, r in methods.items():
-            shares = (r["hit_share_within_cm"][cm] for cm in tighter)
-            lines.append(
-                f"| {robot} | {method} | " + " | ".join(f"{100 * v:.0f} %" for v in shares) + " |"
-            )
-    return lines
-
-
-def _feedback(m: dict) -> list[str]:
-    """Open loop and trunk-attitude feedback side by side (``report.feedback``).
-
-    Long on purpose: one section of the report's template, in reading order (issue 26 turns
-    reports into tables the renderer only formats).
-    """
-    fb = m.get("feedback")
-    if fb is None:
-        return []
-    gains = ", ".join(f"{k.removeprefix('feedback_')} {v:g}" for k, v in fb["gains"].items())
-    lines = [
-        "",
-        "## Trunk-attitude feedback beside the open loop (beyond the paper)",
-        "",
-        "Each robot walked the same commands (the same seed) a second time with the gait's "
-        "trunk-attitude feedback on (docs/gait.md): the IMU's roll and pitch (20 ms late, biased "
-        f"and noisy) correct the leg and foot angles. Gains: {gains}. Predictors are fitted on "
-        "each mode's own steps and cross-validated on contiguous time blocks; per-step errors "
-        "are against each model's own target (paper: p = T(q); footprint: the foot from the "
-        "other foot's landing), drift after 5 s of chained steps.",
-        "",
-        "| robot | mode | falls | stumbles | steps |",
-        "|---|---|---|---|---|",
-    ]
-    robots = fb["robots"]
-    modes = (("open_loop", "open loop"), ("feedback", "feedback"))
-    for robot, r in robots.items():
-        for key, label in modes:
-            w = r["walked"][key]
-            lines.append(f"| {robot} | {label} | {w['falls']} | {w['stumbles']} | {w['steps']} |")
-    lines += [
-        "",
-        "| robot | model / target | per step, open loop | per step, feedback | 5-s drift, open loop | 5-s drift, feedback |",
-        "|---|---|---|---|---|---|",
-    ]
-    for robot, r in robots.items():
-        for name in r["predictors"]["open_loop"]:
-            o, f = r["predictors"]["open_loop"][name], r["predictors"]["feedback"][name]
-            lines.append(
-                f"| {robot} | {name} | {_short(o['per_step'])} | {_short(f['per_step'])} | "
-                f"{_short(o['drift_5s'])} | {_short(f['drift_5s'])} |"
-            )
-    for robot, r in robots.items():
-        fb_models = r["predictors"]["feedback"]
-        learned = min(
-            (n for n in fb_models if n.split("/")[0] in ("hybrid", "lines", "linear")),
-            key=lambda n: fb_models[n]["per_step"]["position_mean_cm"],
-        )
-        kin = fb_models["kinematic/paper"]["per_step"]["position_mean_cm"]
-        cal = fb_models["calibrated/paper"]["per_step"]["position_mean_cm"]
-        best = fb_models[learned]["per_step"]["position_mean_cm"]
-        lines += [
-            "",
-            f"{robot}, feedback on: the best learned model ({learned}, {best:.2f} cm per step) "
-            f"{'beats' if best < kin else 'does not beat'} the kinematic model ({kin:.2f} cm) "
-            f"by {kin - best:+.2f} cm, and {'beats' if best < cal else 'does not beat'} the "
-            f"calibrated kinematic model ({cal:.2f} cm) by {cal - best:+.2f} cm.",
-        ]
-    lines += [
-        "",
-        "Which feedback inputs matter: the hybrid model with a linear term in the feedback "
-        "corrections (at the touch-down, and their mean over the step: `_step`), all together "
-        "and each alone, cross-validated; the three inputs that help most alone are shown "
-        "(every input is in metrics.json). r is the correlation of the hybrid model's residual "
-        "with the input (sagittal, lateral, yaw). Inputs the gains hold at 0 are left out.",
-        "",
-        "| robot | target | hybrid | with every input | the three best alone (error; r) |",
-        "|---|---|---|---|---|",
-    ]
-    for robot, r in robots.items():
-        for target, inputs in r["inputs"].items():
-            best = sorted(inputs["alone"].items(), key=lambda kv: kv[1]["position_mean_cm"])[:3]
-            alone = "; ".join(
-                f"{name} {err['position_mean_cm']:.2f} cm ("
-                + ", ".join(f"{inputs['correlation'][name][a]:+.2f}" for a in AXES)
-                + ")"
-                for name, err in best
-            )
-            lines.append(
-                f"| {robot} | {target} | {_short(inputs['hybrid'])} | "
-                f"{_short(inputs['with_all'])} | {alone} |"
-            )
-    plan = fb["planning"]["summary"]
-    lines += [
-        "",
-        f"Planning with feedback on, |g|_1 up to {fb['command_limit']:g} (open loop: "
-        f"{COMMAND_LIMIT:g}), the same targets as above; a fall is a miss:",
-        "",
-        "| robot | method | hit (open loop) | falls (open loop) | hit, walks that did not fall | position mean / p95 | steps (median; open loop) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    open_plan = m["planning"]["summary"]
-    for robot, methods in plan.items():
-        for method, r in methods.items():
-            o = open_plan.get(robot, {}).get(method)
-            lines.append(
-                f"| {robot} | {method} | {100 * r['hit_share']:.0f} % "
-                f"({100 * o['hit_share']:.0f} %) | {r['falls']} ({o['falls']}) | "
-                f"{100 * r['hit_share_standing']:.0f} % | "
-                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
-                f"{r['steps_median']:.0f} ({o['steps_median']:.0f}) |"
-                if o is not None
-                else f"| {robot} | {method} | {100 * r['hit_share']:.0f} % | {r['falls']} | "
-                f"{100 * r['hit_share_standing']:.0f} % | "
-                f"{r['position_mean_cm']:.2f} / {r['position_p95_cm']:.2f} cm | "
-                f"{r['steps_median']:.0f} |"
-            )
-    return lines
-
-
-def _short(s: dict[str, float]) -> str:
-    return f"{s['position_mean_cm']:.2f} cm, {s['yaw_mean_deg']:.2f}°"
-
-
-def _detection(m: dict) -> list[str]:
-    lines = [
-        "",
-        "## Step detection against ground truth",
-        "",
-        "| session | precision | recall (seen) | timing | position | yaw |",
-        "|---|---|---|---|---|---|",
-    ]
-    return lines + [
-        f"| {name} | {d['precision']:.3f} | {d['recall_observable']:.3f} | "
-        f"{d['timing_median_frames']:.0f} frames | {1000 * d['position_median']:.1f} mm | "
-        f"{np.degrees(d['yaw_median']):.2f}° |"
-        for name, d in m["detection"].items()
-    ]
-
-
-def _figures(m: dict) -> list[str]:
-    shown = [(n, t) for n, t in FIGURES if n != "feedback.png" or "feedback" in m]
-    return ["", "## Figures", ""] + [
-        f"![{title}](figures/{name})\n\n*{title}*\n" for name, title in shown
-    ]
-
-
-def _times(times: dict[str, float]) -> list[str]:
-    lines = ["## Time of each stage", "", "| stage | seconds |", "|---|---|"]
-    return lines + [f"| {stage} | {seconds:.1f} |" for stage, seconds in times.items()]

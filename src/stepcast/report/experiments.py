@@ -12,11 +12,11 @@ from numpy.typing import NDArray
 
 from stepcast.errors import FitError, StepcastError
 from stepcast.gait.control import GaitConfig
-from stepcast.geometry import dead_reckon, wrap_angle
+from stepcast.geometry import wrap_angle
+from stepcast.intervals import difference_interval, time_blocks
 from stepcast.predict.base import (
     AXES,
     AXIS_ANGLE,
-    Predictor,
     footstep_errors,
     leg_angle_features,
     mirror_command,
@@ -29,6 +29,8 @@ from stepcast.predict.odometry import HORIZONS, cross_validated_drift, cross_val
 from stepcast.predict.validation import (
     FOLDS,
     PREDICTORS,
+    Errors,
+    compare_errors,
     cross_validate,
     evaluate,
     folds,
@@ -41,8 +43,6 @@ from stepcast.robot.kinematics import BodyPlan
 from stepcast.step_transform import step_transform
 
 DRIFT_HORIZON = 5.0  # [s] of dead reckoning, how the field compares odometry
-DRIFT_BREAK = 0.6  # [s]: a longer pause between steps ends a stretch of walking
-DRIFT_START_EVERY = 5  # a drift window starts at every fifth step
 
 
 def paper_table(
@@ -59,33 +59,45 @@ def paper_table(
     robots = sorted(steps["robot"].unique())
     gait = _common_gait(gaits, robots)
     rows = []
+
+    def row(
+        data: str,
+        folds: str,
+        found: dict[str, Errors],
+        tested: pd.DataFrame,
+        robot: str,
+        trained_on: int | None = None,
+    ) -> dict:
+        blocks = time_blocks(tested)
+        return {
+            "data": data,
+            "folds": folds,
+            "robot": robot,  # "all": the robots pooled
+            "trained_on": trained_on,  # transfer: steps of the other robot
+            **{n: summary(e, blocks) for n, e in found.items()},
+            "comparisons": compare_errors(found, blocks),
+        }
+
+    def by_time(table: pd.DataFrame) -> pd.DataFrame:  # the order of cross_validate's errors
+        return table.sort_values(["robot", "session", "time"], kind="stable")
+
     for scheme in ("random", "blocks"):
         result = cross_validate(steps, gait, k, scheme, rng, names, dims)
-        rows.append(
-            {"data": "full set", "folds": scheme, **{n: summary(e) for n, e in result.items()}}
-        )
+        rows.append(row("full set", scheme, result, by_time(steps), "all"))
         for robot in robots:
             alone = steps[steps["robot"] == robot]
             result = cross_validate(alone, gaits[robot], k, scheme, rng, names, dims)
-            rows.append(
-                {"data": robot, "folds": scheme, **{n: summary(e) for n, e in result.items()}}
-            )
+            rows.append(row(robot, scheme, result, by_time(alone), robot))
     for robot in robots:
         others = steps[steps["robot"] != robot]
         if not len(others):
             continue
         pick = rng.choice(len(others), size=min(transfer_steps, len(others)), replace=False)
         train = others.iloc[np.sort(pick)]
-        result = evaluate(
-            make_predictors(train, gaits[robot], names, dims), steps[steps["robot"] == robot]
-        )
-        rows.append(
-            {
-                "data": f"{robot} (trained on {len(train)} steps of the other robot)",
-                "folds": "transfer",
-                **{n: summary(e) for n, e in result.items()},
-            }
-        )
+        mine = steps[steps["robot"] == robot]
+        result = evaluate(make_predictors(train, gaits[robot], names, dims), mine)
+        data = f"{robot} (trained on {len(train)} steps of the other robot)"
+        rows.append(row(data, "transfer", result, mine, robot, len(train)))
     return rows
 
 
@@ -178,7 +190,13 @@ def model_comparison(
                 reg.fit(X[~mask][:, columns], y[~mask, axis])
                 out[:, axis] = reg.predict(X[mask][:, columns])
             preds[name][mask] = unmirror(out, legs[mask])
-    return {name: summary(footstep_errors(step_transform(q), p_all)) for name, q in preds.items()}
+    blocks = time_blocks(steps)
+    errors = {name: footstep_errors(step_transform(q), p_all) for name, q in preds.items()}
+    out = {name: summary(e, blocks) for name, e in errors.items()}
+    for name in designs:  # paired with the paper's lines on the same steps [cm]
+        d = difference_interval(errors[name][0], errors["linear (paper)"][0], blocks)
+        out[name]["vs linear (paper)_cm"] = [100 * v for v in d]
+    return out
 
 
 def learning_curve(
@@ -219,6 +237,45 @@ def learning_curve(
     return out
 
 
+def fitted_lines(steps: pd.DataFrame, gait: GaitConfig) -> dict[str, dict[str, float]]:
+    """The paper's three lines (eqs. 12-14) fitted on every step, per axis: slope (m/rad, or
+    rad/rad for yaw), intercept, and R^2 of the line on the steps it was fitted on."""
+    g, leg, q, _ = step_arrays(steps)
+    learned = LearnedPredictor(gait).fit(g, leg, q)
+    X, y = leg_angle_features(g, leg, gait), unmirror(q, leg)
+    out = {}
+    for a, axis in enumerate(AXES):
+        x = X[:, AXIS_ANGLE[axis]]
+        fit = learned.model.coef_[a] * x + learned.model.intercept_[a]
+        residual = wrap_angle(y[:, a] - fit) if axis == "yaw" else y[:, a] - fit
+        out[axis] = {
+            "slope": float(learned.model.coef_[a]),
+            "intercept": float(learned.model.intercept_[a]),
+            "r2": float(1 - residual.var() / y[:, a].var()),
+            "steps": len(steps),
+        }
+    return out
+
+
+def error_against_step_size(
+    sizes: NDArray[np.float64], errors: dict[str, Errors]
+) -> dict[str, dict[str, object]]:
+    """Per predictor, Spearman's rank correlation of its position error with the step size,
+    with a Fisher-z 95 % interval (standard error 1.06 / sqrt(n - 3), Fieller et al. 1957)."""
+    from scipy.stats import spearmanr
+
+    out = {}
+    for name, (position, _) in errors.items():
+        rho = float(spearmanr(sizes, position).statistic)
+        half = 1.96 * 1.06 / np.sqrt(max(len(sizes) - 3, 1))
+        z = np.arctanh(np.clip(rho, -1 + 1e-15, 1 - 1e-15))
+        out[name] = {
+            "spearman": [rho, float(np.tanh(z - half)), float(np.tanh(z + half))],
+            "steps": len(sizes),
+        }
+    return out
+
+
 def step_sizes(
     steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan = NOMINAL
 ) -> NDArray[np.float64]:
@@ -226,45 +283,6 @@ def step_sizes(
     g, leg, _, p = step_arrays(steps)
     halt = KinematicPredictor(gait, dims).footsteps(np.zeros_like(g), leg)
     return np.hypot(*(p[:, :2] - halt[:, :2]).T)
-
-
-def drift(
-    steps: pd.DataFrame, predictors: dict[str, Predictor], horizon: float = DRIFT_HORIZON
-) -> dict[str, dict[str, float]]:
-    """Dead reckoning: chain predicted footsteps over ``horizon`` seconds of walking and compare the
-    end with the measured foot pose. Windows start at every fifth step of uninterrupted walking (no
-    pause over ``DRIFT_BREAK`` between steps); errors in [cm] and [deg]."""
-    out: dict[str, list[tuple[float, float]]] = {name: [] for name in predictors}
-    for _, session in steps.groupby(["robot", "session"], sort=True):
-        session = session.sort_values("time")
-        t = session["time"].to_numpy()
-        g, leg, _, _ = step_arrays(session)
-        xy = session[["swing_foot_x", "swing_foot_y"]].to_numpy()
-        yaw = session["swing_foot_yaw"].to_numpy()
-        support_xy = session[["support_foot_x", "support_foot_y"]].to_numpy()
-        support_yaw = session["support_foot_yaw"].to_numpy()
-        predicted = {name: pr.footsteps(g, leg) for name, pr in predictors.items()}
-        breaks = np.concatenate([[0], np.cumsum(np.diff(t) > DRIFT_BREAK)])
-        for start in range(0, len(t), DRIFT_START_EVERY):
-            end = np.searchsorted(t, t[start] + horizon)
-            if end >= len(t) or breaks[end] != breaks[start]:
-                continue
-            for name, p in predicted.items():
-                # start from the measured support foot of the first step, chain the footsteps
-                pos, heading = dead_reckon(
-                    support_xy[start], support_yaw[start], p[start : end + 1]
-                )
-                out[name].append(
-                    (float(np.hypot(*(pos - xy[end]))), float(abs(wrap_angle(heading - yaw[end]))))
-                )
-    return {
-        name: {
-            "windows": len(v),
-            "position_mean_cm": float(100 * np.mean([e[0] for e in v])) if v else float("nan"),
-            "yaw_mean_deg": float(np.degrees(np.mean([e[1] for e in v]))) if v else float("nan"),
-        }
-        for name, v in out.items()
-    }
 
 
 #: The models whose dead reckoning the report compares, each on the target it chains best.
@@ -365,12 +383,18 @@ def drift_limits(
 def paper_step_sizes(
     steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan = NOMINAL
 ) -> dict[str, float]:
-    """Step size in the paper's sense, |p| from support to landing foot [cm], and the zero step
-    (the kinematic footstep at g = 0, the stance width) beside the paper's 12 cm."""
-    *_, p = step_arrays(steps)
+    """Step size in the paper's sense, |p| from support to landing foot [cm], the zero step
+    (the kinematic footstep at g = 0, the stance width) beside the paper's 12 cm, and the working
+    space of a foot across [cm] (the larger 95 % range of its footsteps, forward or sideways)."""
+    _, leg, _, p = step_arrays(steps)
     zero = KinematicPredictor(gait, dims).footsteps(np.zeros((1, 3)), np.array([0]))[0]
+    extent = [  # per foot, the larger of its footsteps' 95 % ranges forward and sideways
+        np.ptp(np.percentile(p[leg == side, :2], [2.5, 97.5], axis=0), axis=0).max()
+        for side in np.unique(leg)
+    ]
     return {
         "paper_sense_mean_cm": float(100 * np.hypot(p[:, 0], p[:, 1]).mean()),
+        "working_space_cm": float(100 * np.mean(extent)),
         "zero_step_cm": float(100 * np.hypot(zero[0], zero[1])),
         "paper_zero_step_cm": 12.0,
         "paper_mean_cm": 14.4,

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from stepcast.errors import FitError
 from stepcast.gait.control import GaitConfig
 from stepcast.gait.cpg import RIGHT
+from stepcast.intervals import difference_interval, mean_interval, time_blocks
 from stepcast.mocap.steps import FEEDBACK_STEP_COLUMNS
 from stepcast.predict.base import AXES, footstep_errors, unmirror
 from stepcast.predict.models import TermPredictor, target_values
@@ -53,13 +54,27 @@ def _truth(steps: pd.DataFrame, target: str) -> NDArray[np.float64]:
     return step_transform(y) if target == "paper" else y
 
 
-def _summary(position: NDArray[np.float64], yaw: NDArray[np.float64]) -> dict[str, float]:
+def _summary(
+    position: NDArray[np.float64], yaw: NDArray[np.float64], blocks: NDArray[np.int64] | None = None
+) -> dict[str, object]:
+    """Mean errors [cm, deg] of the steps that have both; with ``blocks`` their 95 % intervals."""
     ok = np.isfinite(position) & np.isfinite(yaw)
-    return {
+    out: dict[str, object] = {
         "steps": int(ok.sum()),
         "position_mean_cm": float(100 * position[ok].mean()) if ok.any() else float("nan"),
         "yaw_mean_deg": float(np.degrees(yaw[ok].mean())) if ok.any() else float("nan"),
     }
+    if blocks is not None:
+        keep = np.where(ok, 1.0, np.nan)
+        out["position_mean_ci_cm"] = [100 * v for v in mean_interval(position * keep, blocks)[1:]]
+        out["yaw_mean_ci_deg"] = [
+            float(np.degrees(v)) for v in mean_interval(yaw * keep, blocks)[1:]
+        ]
+    return out
+
+
+#: per target, the learned models compared with the baselines of that target
+_LEARNED = ("lines", "linear", "hybrid")
 
 
 def compare_predictors(
@@ -70,15 +85,24 @@ def compare_predictors(
     steps = steps.reset_index(drop=True)
     predicted, _ = cross_validated_footsteps(steps, gait, models)
     drift = cross_validated_drift(steps, gait, models, (DRIFT_HORIZON,))
+    blocks = time_blocks(steps)
     out: dict[str, dict[str, object]] = {}
+    errors = {}
     for name, (p, target) in predicted.items():
-        position, yaw = footstep_errors(p, _truth(steps, target))
+        errors[name] = position, yaw = footstep_errors(p, _truth(steps, target))
         out[name] = {
-            "per_step": _summary(position, yaw),
+            "per_step": _summary(position, yaw, blocks),
             "drift_5s": {
                 k: v for k, v in drift[name][f"{DRIFT_HORIZON:g}"].items() if k != "regions"
             },
         }
+    for name, (_, target) in predicted.items():  # same steps, same target: paired [cm]
+        if name.split("/")[0] not in _LEARNED:
+            continue
+        for base, (_, base_target) in predicted.items():
+            if base_target == target and base.split("/")[0] not in _LEARNED:
+                d = difference_interval(errors[name][0], errors[base][0], blocks)
+                out[name]["per_step"][f"vs {base}_cm"] = [100 * v for v in d]
     return out
 
 

@@ -55,10 +55,10 @@ def plot_fitted_line(
         alpha=0.3,
         label="+-1 sigma",
     )
-    names = {
-        "sagittal": ("pitch", "sagittal step q_y [cm]"),
-        "lateral": ("roll", "lateral step q_x [cm]"),
-        "yaw": ("yaw", "step rotation theta [deg]"),
+    names = {  # the paper's q_y, q_x and theta
+        "sagittal": ("pitch", "sagittal (forward) step [cm]"),
+        "lateral": ("roll", "lateral step [cm]"),
+        "yaw": ("yaw", "step yaw [deg]"),
     }
     ax.set_xlabel(f"stepping leg {names[axis][0]} at the exchange [deg]")
     ax.set_ylabel(names[axis][1])
@@ -84,8 +84,8 @@ def plot_working_space(
         vmax=max(1e-6, float(np.percentile(100 * position, 98))),
     )
     ax.figure.colorbar(art, ax=ax, label="learned prediction error [cm]")
-    ax.set_xlabel("p_y: lateral in the support foot's frame [cm]")
-    ax.set_ylabel("p_x: forward [cm]")
+    ax.set_xlabel("lateral, in the support foot's frame [cm]")
+    ax.set_ylabel("forward [cm]")
     ax.set_aspect("equal")
     ax.axvline(0, color="grey", lw=0.5)
     return ax
@@ -100,7 +100,7 @@ def plot_learning_curve(
     mean = [curve[s]["position_mean_cm"] for s in sizes]
     std = [curve[s]["position_std_cm"] for s in sizes]
     ax.errorbar(sizes, mean, yerr=std, marker="o", capsize=3, label="learned")
-    ax.axhline(kinematic_cm, color="tab:red", ls="--", label="kinematic")
+    ax.axhline(kinematic_cm, color="tab:red", ls="--", label=f"kinematic, {kinematic_cm:.2f} cm")
     ax.set_xscale("log")
     ax.set_xlabel("training steps")
     ax.set_ylabel("mean position error [cm]")
@@ -134,28 +134,34 @@ def save_figure(fig: plt.Figure, path) -> None:
     plt.close(fig)
 
 
-def plot_planning(rows: list[dict[str, object]], axes: Axes | np.ndarray) -> list[Axes]:
-    """Final position error of every planned walk, one panel per robot, one curve per method
-    (share of targets within a given error; falls never arrive)."""
-    robots = sorted({r["robot"] for r in rows})
-    for ax, robot in zip(np.atleast_1d(axes), robots, strict=False):
-        for method in sorted({r["method"] for r in rows}):
-            err = np.sort(
-                [
-                    100 * r["position_error"]
-                    for r in rows
-                    if r["robot"] == robot and r["method"] == method
-                ]
-            )
+def plot_planning(
+    rows: dict[str, list[dict[str, object]]],
+    axes: Axes | np.ndarray,
+    methods: tuple[str, ...] = (),
+) -> list[Axes]:
+    """Final position error of every planned walk, one panel per ``rows`` key (a robot and its
+    mode), one curve per method (share of targets within a given error; falls never arrive);
+    ``methods`` get one colour each in every panel, in their order."""
+    palette = ("tab:blue", "tab:red", "tab:gray", "tab:green", "tab:purple")
+    colours = dict(zip(methods, palette, strict=False))
+    for ax, (title, mine) in zip(np.atleast_1d(axes), rows.items(), strict=False):
+        for method in [m for m in colours if any(r["method"] == m for r in mine)] + sorted(
+            {r["method"] for r in mine} - set(colours)
+        ):
+            err = np.sort([100 * r["position_error"] for r in mine if r["method"] == method])
             share = np.arange(1, len(err) + 1) / len(err)
             ok = np.isfinite(err)
-            ax.step(err[ok], share[ok], where="post", label=method)
-        ax.axvline(100 * HIT_POSITION, color="grey", ls="--", lw=0.8)
+            ax.step(err[ok], share[ok], where="post", label=method, color=colours.get(method))
+        ax.axvline(
+            100 * HIT_POSITION, color="grey", ls="--", lw=0.8,
+            label=f"{100 * HIT_POSITION:g} cm: a hit (half a tennis ball)",
+        )  # fmt: skip
         ax.set_xscale("log")
+        ax.set_ylim(0, 1.02)
         ax.set_xlabel("final foot position error [cm]")
         ax.set_ylabel("share of targets")
-        ax.set_title(robot)
-        ax.legend(fontsize=7)
+        ax.set_title(title)
+        ax.legend(fontsize=7, loc="lower right")
     return list(np.atleast_1d(axes))
 
 
@@ -193,48 +199,80 @@ def plot_walk(walk: Walk, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_drift(
-    drift: dict[str, dict[str, dict[str, float]]], ax, quantity: str = "position"
-) -> None:
-    """Dead-reckoning drift against horizon [s], one line per predictor
-    (``predict.odometry.drift``'s result): ``position`` [cm] or ``heading`` [deg]."""
-    key, label = (
+def plot_drift(table: pd.DataFrame, ax: Axes, quantity: str = "position") -> Axes:
+    """Dead-reckoning drift against horizon [s] of one robot, one line per model/target, with
+    95 % intervals (rows of the results table's ``dead_reckoning`` section for one robot):
+    ``position`` [cm] or ``heading`` [deg]."""
+    metric, label = (
         ("position_mean_cm", "position drift [cm]")
         if quantity == "position"
         else ("yaw_mean_deg", "heading drift [deg]")
     )
-    for name, by_horizon in drift.items():
-        horizons = [float(h) for h in by_horizon if by_horizon[h]["windows"]]
-        values = [by_horizon[f"{h:g}"][key] for h in horizons]
-        ax.plot(horizons, values, marker="o", label=name)
+    mine = table[(table["metric"] == metric) & ~table["detail"].str.contains(",")]
+    mine = mine[mine["n"] > 0]
+    for (model, target), by in mine.groupby(["model", "target"], sort=False):
+        h = by["detail"].str.removesuffix(" s").astype(float).to_numpy()
+        order = np.argsort(h)
+        v, lo, hi = (by[c].to_numpy()[order] for c in ("value", "low", "high"))
+        label = f"{model}/{target}" if target else model
+        ax.errorbar(h[order], v, yerr=[v - lo, hi - v], marker="o", ms=3, capsize=2, label=label)
     ax.set_xlabel("horizon [s]")
     ax.set_ylabel(label)
     ax.set_xscale("log")
     ax.minorticks_off()
-    ticks = sorted({float(h) for by in drift.values() for h in by if by[h]["windows"]})
+    ticks = sorted(set(mine["detail"].str.removesuffix(" s").astype(float)))
     ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"dead reckoning: {quantity} drift against horizon")
+    ax.legend(fontsize=7)
+    return ax
 
 
-def plot_feedback(
-    robot_metrics: dict[str, object], quantity: str = "per_step", ax: Axes | None = None
-) -> Axes:
-    """Open loop beside feedback for one robot (``metrics["feedback"]["robots"][robot]``): each
-    model's per-step error (``quantity`` "per_step") or 5-s drift ("drift_5s") [cm], as bars."""
+def plot_feedback(table: pd.DataFrame, detail: str = "per step", ax: Axes | None = None) -> Axes:
+    """Open loop beside feedback for one robot (its rows of the results table's ``modes``
+    section): each model's per-step error (``detail`` "per step") or 5-s drift ("5 s") [cm],
+    as bars with 95 % intervals."""
     ax = _axes(ax)
-    predictors = robot_metrics["predictors"]  # type: ignore[index]
-    names = list(predictors["open_loop"])
+    mine = table[(table["metric"] == "position_mean_cm") & (table["detail"] == detail)]
+    names = list(dict.fromkeys(mine["model"] + "/" + mine["target"]))
     x = np.arange(len(names))
-    for offset, (mode, label, colour) in zip(
-        (-0.2, 0.2),
-        (("open_loop", "open loop", "tab:gray"), ("feedback", "feedback", "tab:green")),
-        strict=True,
-    ):
-        values = [predictors[mode][n][quantity]["position_mean_cm"] for n in names]
-        ax.bar(x + offset, values, width=0.4, label=label, color=colour)
+    for offset, mode, colour in ((-0.2, "open loop", "tab:gray"), (0.2, "feedback", "tab:green")):
+        by = mine[mine["mode"] == mode]
+        by = by.set_index(by["model"] + "/" + by["target"]).reindex(names)
+        v = by["value"].to_numpy()
+        err = [v - by["low"].to_numpy(), by["high"].to_numpy() - v]
+        ax.bar(x + offset, v, width=0.4, yerr=err, capsize=2, label=mode, color=colour)
     ax.set_xticks(x, names, rotation=30, ha="right")
-    ax.set_ylabel("per-step error (cm)" if quantity == "per_step" else "5-s drift (cm)")
+    ax.set_ylabel("per-step error [cm]" if detail == "per step" else "5-s drift [cm]")
+    ax.legend()
+    return ax
+
+
+def plot_prediction_comparison(table: pd.DataFrame, ax: Axes | None = None) -> Axes:
+    """Paper Fig. 8, lower right: the kinematic and the learned model's mean error in every
+    experiment of the paper's table (its rows of the results table's ``prediction`` section),
+    with 95 % intervals."""
+    ax = _axes(ax)
+    mine = table[
+        (table["metric"] == "position_mean_cm") & table["model"].isin(["kinematic", "learned"])
+    ]
+    keys = list(dict.fromkeys(zip(mine["robot"], mine["folds"], mine["group"], strict=True)))
+    x = np.arange(len(keys))
+    for offset, model, colour in ((-0.2, "kinematic", "tab:red"), (0.2, "learned", "tab:blue")):
+        rows = [
+            mine[(mine["robot"] == r) & (mine["folds"] == f) & (mine["group"] == g) & (mine["model"] == model)].iloc[0]
+            for r, f, g in keys
+        ]  # fmt: skip
+        v = np.array([r["value"] for r in rows])
+        err = [v - np.array([r["low"] for r in rows]), np.array([r["high"] for r in rows]) - v]
+        ax.bar(x + offset, v, width=0.4, yerr=err, capsize=2, color=colour, label=model)
+    pooled = {
+        g: " + ".join(
+            dict.fromkeys(mine.loc[(mine["group"] == g) & (mine["robot"] != "all"), "robot"])
+        )
+        for g in set(mine["group"])
+    }
+    labels = [f"{pooled[g] if r == 'all' else r}, {f}" for r, f, g in keys]
+    ax.set_xticks(x, labels, fontsize=8, rotation=35, ha="right", rotation_mode="anchor")
+    ax.set_ylabel("mean position error [cm]")
     ax.legend()
     return ax

@@ -64,6 +64,7 @@ def odometry(
     import matplotlib.pyplot as plt
 
     from stepcast.report.figures import plot_drift, save_figure
+    from stepcast.report.tables import drift_table
 
     predictor = load_model(model)
     require_target(predictor, FOOTPRINT, "dead reckoning (it chains footprints)", str(model))
@@ -102,7 +103,7 @@ def odometry(
             result["drift"] = drift(steps, footsteps, horizons)
             fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
             for ax, quantity in zip(axes, ("position", "heading"), strict=True):
-                plot_drift(result["drift"], ax, quantity)
+                plot_drift(drift_table(result["drift"], section="odometry"), ax, quantity)
             save_figure(fig, tmp / "drift.png")
         write_table(poses, tmp / "odometry.parquet")
         write_json(tmp / "odometry.json", result)

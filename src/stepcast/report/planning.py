@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from stepcast.atomic import atomic_directory, write_json
 from stepcast.engine import Engine
 from stepcast.gait.cpg import LEGS
+from stepcast.intervals import mean_interval, share_interval
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
@@ -149,6 +150,7 @@ def _method_summary(mine: list[dict[str, object]]) -> dict[str, object]:
     return {
         "targets": len(mine),
         "hit_share": float(np.mean([r["hit"] for r in mine])),
+        "hit_share_ci": list(share_interval(sum(r["hit"] for r in mine), len(mine))[1:]),
         "falls": int(sum(r["fell"] for r in mine)),
         # the gait's falls taken out: how often the footsteps themselves were good enough
         "hit_share_standing": float(np.mean([r["hit"] for r in done])) if done else math.nan,
@@ -178,6 +180,26 @@ def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dic
             mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
             if mine:
                 out[robot][method] = _method_summary(mine)
+    return out
+
+
+def compare_methods(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
+    """Per robot, each planner against the next method of ``METHODS`` it was walked beside, on
+    the same targets: the difference of their hit shares (A - B; positive: A hits more) with the
+    paired bootstrap 95 % interval over targets (independent tries, ``intervals``)."""
+    out: dict[str, dict[str, dict[str, object]]] = {}
+    for robot in sorted({r["robot"] for r in rows}):
+        hits = {(r["method"], r["target"]): float(r["hit"]) for r in rows if r["robot"] == robot}
+        walked = [m for m in METHODS if any(k[0] == m for k in hits)]
+        out[robot] = {}
+        for i, a in enumerate(walked):
+            for b in walked[i + 1 :]:
+                targets = sorted(t for m, t in hits if m == a and (b, t) in hits)
+                d = [hits[a, t] - hits[b, t] for t in targets]
+                out[robot][f"{a} vs {b}"] = {
+                    "targets": len(targets),
+                    "hit_share_difference": list(mean_interval(np.array(d), np.arange(len(d)))),
+                }
     return out
 
 

@@ -36,8 +36,9 @@ from stepcast.predict.validation import (
 )
 from stepcast.report.experiments import (
     dead_reckoning,
-    drift,
     drift_limits,
+    error_against_step_size,
+    fitted_lines,
     learning_curve,
     model_comparison,
     paper_step_sizes,
@@ -48,7 +49,6 @@ from stepcast.report.experiments import (
 from stepcast.report.results import (
     _FEEDBACK_CONFIG,
     FEEDBACK_SUFFIX,
-    METRICS_FORMAT,
     PLANNING_MODEL,
     Experiments,
     Feedback,
@@ -57,6 +57,7 @@ from stepcast.report.results import (
     ReproduceConfig,
     Results,
 )
+from stepcast.report.tables import about_run, metrics_document, tidy
 from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.individuals import Individual
 from stepcast.robot.kinematics import BodyPlan
@@ -123,10 +124,20 @@ def simulate_sessions(
 Extracted = tuple[pd.DataFrame, dict[str, dict]]  # the steps, and detection per session
 
 
-def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, float]]:
-    from stepcast.sim.session import detection_report, session_steps
+#: eq. 9 as the paper weighs it: height and velocity differences summed, tau = 1 s
+PAPER_DETECTOR = {"velocity_weight": 1.0}
 
-    return session_steps(Path(directory)), detection_report(Path(directory))
+
+def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, object]]:
+    """A session's steps, and its step detection against the truth, with stepcast's weighting
+    of eq. 9 and with the paper's (``PAPER_DETECTOR``) under ``"paper_weighting"``."""
+    from stepcast.mocap.steps import StepDetector
+    from stepcast.sim.session import detection_report, read_metadata, session_steps
+
+    found = detection_report(Path(directory))
+    paper = detection_report(Path(directory), StepDetector(**PAPER_DETECTOR))
+    robot = read_metadata(Path(directory))["robot"]["name"]
+    return session_steps(Path(directory)), {**found, "robot": robot, "paper_weighting": paper}
 
 
 def extract_sessions(directories: list[Path], engine: Engine | None = None) -> Extracted:
@@ -176,10 +187,10 @@ def _drawn_experiments(
 def _in_sample(
     steps: pd.DataFrame, gait: GaitConfig, dims: BodyPlan
 ) -> tuple[NDArray[np.float64], dict, dict, dict]:
-    """Step sizes, and every predictor fitted on all the steps with its errors and 5-s drift."""
+    """Step sizes, and every predictor fitted on all the steps with its errors (the figures)."""
     sizes = step_sizes(steps, gait, dims)
     predictors = make_predictors(steps, gait, dims=dims)
-    return sizes, predictors, evaluate(predictors, steps), drift(steps, predictors)
+    return sizes, predictors, evaluate(predictors, steps)
 
 
 def run_experiments(
@@ -202,6 +213,7 @@ def run_experiments(
         (_drawn_experiments, shared, gaits, config, rng, dims, same_config),
         (_in_sample, shared, pooled_gait, dims),
         (paper_step_sizes, shared, pooled_gait, dims),
+        (fitted_lines, shared, pooled_gait),
         (residual_correlations, shared, pooled_gait),
         (functools.partial(residual_correlations, held_out=True), by_time, pooled_gait),
         (dead_reckoning, shared, gaits, dims),
@@ -218,14 +230,14 @@ def run_experiments(
         )
     jobs += [(drift_limits, steps[steps["robot"] == r], gaits[r], dims) for r in config.robots]
     found = engine.map(_call, jobs)
-    (table, models, curve), (sizes, predictors, errs, drift_5s), paper_sizes = found[:3]
+    (table, models, curve), (sizes, predictors, errs), paper_sizes, lines = found[:4]
+    found = found[:3] + found[4:]
     shares = {f"{n}_error_share": float(errs[n][0].mean() / sizes.mean()) for n in PREDICTORS}
     return Experiments(
         table=table,
         correlations=found[3],
         models=models,
         learning_curve=curve,
-        drift_5s=drift_5s,
         step_size={**paper_sizes, "mean_cm": float(100 * sizes.mean()), **shares},
         sizes=sizes,
         errors=errs,
@@ -234,6 +246,8 @@ def run_experiments(
         correlations_held_out=found[4],
         dead_reckoning=found[5],
         drift_limits=dict(zip(config.robots, found[-len(config.robots) :], strict=True)),
+        lines=lines,
+        error_vs_step_size=error_against_step_size(sizes, errs),
     )
 
 
@@ -319,7 +333,7 @@ def run_feedback(
         "gains": next(iter(walkers.values())).gait.feedback_gains,
         "command_limit": config.feedback_command_limit,
         "robots": per_robot,
-        "planning": {"summary": planning.summary},
+        "planning": planning.metrics(),
     }
     return Feedback(metrics, feedback_steps, planning)
 
@@ -389,9 +403,9 @@ def run_imported(
         "robots": list(robots),
         "steps": step_counts(all_steps, steps, robots),
         "detection": detection,
-        "walked": {d.name: _walked(d) for d in directories},
+        "walked": {r: _walked(d) for r, d in zip(robots, directories, strict=True)},
         **experiments.metrics(),
-        "planning": {"summary": planning.summary},
+        "planning": planning.metrics(),
     }
     return Imported(metrics, steps, gaits, experiments, planning)
 
@@ -438,13 +452,13 @@ def _metrics(
     feedback: Feedback | None,
     imported: Imported | None,
 ) -> dict[str, object]:
-    """``metrics.json`` (``docs/metrics.md``)."""
+    """Every measured number, nested by experiment (``Results.metrics``); ``report.tables.tidy``
+    makes ``metrics.json`` and ``tables.parquet`` of it (``docs/metrics.md``)."""
     from stepcast import __version__
 
     all_steps, detection = extracted
     return _jsonable(
         {
-            "format": METRICS_FORMAT,
             "config": {
                 k: v for k, v in dataclasses.asdict(config).items() if k not in _FEEDBACK_CONFIG
             },
@@ -452,7 +466,7 @@ def _metrics(
             "steps": step_counts(all_steps, steps, config.robots),
             "detection": detection,
             **experiments.metrics(),
-            "planning": {"summary": planning.summary},
+            "planning": planning.metrics(),
             **({"feedback": feedback.metrics} if feedback is not None else {}),
             **({"imported": imported.metrics} if imported else {}),
         }
@@ -511,13 +525,16 @@ def reproduce(
             feedback.metrics["detection"] = extracted[1][1]
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
         metrics = _metrics(config, extracted[0], steps, experiments, planning, feedback, found)
-        write_json(tmp / "metrics.json", metrics)
+        table = tidy(metrics)
+        write_table(table, tmp / "tables.parquet")
+        write_json(tmp / "metrics.json", metrics_document(table, about_run(metrics)))
         results = Results(
-            config, metrics, steps, gaits, experiments, planning, stages.times, feedback, found
-        )
+            config, metrics, steps, gaits, experiments, planning, stages.times, feedback, found,
+            table,
+        )  # fmt: skip
         stages.run("figures", lambda: write_figures(tmp / "figures", results))
         stages.times["total"] = time.perf_counter() - total_start
-        write_report(tmp, results)
+        write_report(tmp, table, about_run(metrics), stages.times)
     return results
 
 

@@ -16,7 +16,6 @@ from stepcast.plan.footstep_model import FEEDBACK_COMMAND_LIMIT
 from stepcast.predict.base import Predictor
 from stepcast.predict.validation import Errors
 
-METRICS_FORMAT = "stepcast-metrics/1"
 #: The learned model the planners use, for the target they need (the closed loop steps from where
 #: each foot landed): the best shipped model for dead reckoning (docs/predictors.md).
 PLANNING_MODEL = ("hybrid", "footprint")
@@ -72,7 +71,6 @@ class Experiments:
     correlations: dict[str, dict[str, float]]  # paper Table 1
     models: dict[str, dict[str, float]]  # the lines against richer models
     learning_curve: dict[int, dict[str, float]]
-    drift_5s: dict[str, dict[str, float]]
     step_size: dict[str, float]
     sizes: NDArray[np.float64]  # per step [m], for the figures
     errors: dict[str, Errors]  # per step, of predictors fitted on all the steps
@@ -85,6 +83,10 @@ class Experiments:
     dead_reckoning: dict[str, dict] = dataclasses.field(default_factory=dict)
     #: per robot: what limits the drift of the footprint models (``experiments.drift_limits``)
     drift_limits: dict[str, dict] = dataclasses.field(default_factory=dict)
+    #: the paper's lines fitted on every step: slope, intercept, R^2 (``experiments.fitted_lines``)
+    lines: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
+    #: per predictor: rank correlation of its in-sample error with the step size
+    error_vs_step_size: dict[str, dict] = dataclasses.field(default_factory=dict)
 
     def metrics(self) -> dict[str, object]:
         return {
@@ -92,12 +94,13 @@ class Experiments:
             "correlations": self.correlations,
             "models": self.models,
             "learning_curve": self.learning_curve,
-            "drift_5s": self.drift_5s,
             "step_size": self.step_size,
             "correlations_held_out": self.correlations_held_out,
             "baseline_table": self.baseline_table,
             "dead_reckoning": self.dead_reckoning,
             "drift_limits": self.drift_limits,
+            "lines": self.lines,
+            "error_vs_step_size": self.error_vs_step_size,
         }
 
 
@@ -105,6 +108,12 @@ class Experiments:
 class Planning:
     summary: dict[str, dict[str, dict[str, object]]]  # ``planning.summarise_planning``
     rows: list[dict[str, object]]  # one per walk
+
+    def metrics(self) -> dict[str, object]:
+        """``metrics["planning"]``: the summary, and the methods compared on the same targets."""
+        from stepcast.report.planning import compare_methods
+
+        return {"summary": self.summary, "comparisons": compare_methods(self.rows)}
 
 
 @dataclass(frozen=True)
@@ -129,6 +138,21 @@ class Results:
     times: dict[str, float]  # [s] per stage
     feedback: Feedback | None = None  # with ``config.feedback``
     imported: Imported | None = None  # with ``config.imported`` and their model found
+    #: every number of ``metrics``, a row each (``report.tables``): what the report renders
+    table: pd.DataFrame = dataclasses.field(default_factory=pd.DataFrame)
+
+    def planning_walks(self) -> dict[str, list[dict[str, object]]]:
+        """Every planned walk, per robot and mode (``"ariane, open loop"``), for the figures."""
+        runs = [(self.planning.rows, "open loop")]
+        if self.imported is not None:
+            runs.append((self.imported.planning.rows, "open loop"))
+        if self.feedback is not None:
+            runs.append((self.feedback.planning.rows, "feedback"))
+        out: dict[str, list[dict[str, object]]] = {}
+        for rows, mode in runs:
+            for row in rows:
+                out.setdefault(f"{row['robot']}, {mode}", []).append(row)
+        return out
 
     def headline(self) -> str:
         """The paper's table in a few lines: kinematic against learned, random folds and

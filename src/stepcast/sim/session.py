@@ -409,11 +409,16 @@ def detection_report(directory: Path, detector: StepDetector | None = None) -> d
         "precision": float(matched.mean()) if len(steps) else float("nan"),
         "recall": float(matched.sum() / len(truth)) if len(truth) else float("nan"),
         "recall_observable": float(matched.sum() / seen.sum()) if seen.any() else float("nan"),
-        "timing_median_frames": float(np.median(timing)),
-        "position_median": float(np.median(position)),
-        "position_p95": float(np.percentile(position, 95)),
-        "yaw_median": float(np.median(yaw)),
-        "yaw_p95": float(np.percentile(yaw, 95)),
+        **{  # over matched steps: none where the detector found none (the paper's weighting)
+            key: float(stat(values)) if matched.any() else float("nan")
+            for key, stat, values in (
+                ("timing_median_frames", np.median, timing),
+                ("position_median", np.median, position),
+                ("position_p95", lambda v: np.percentile(v, 95), position),
+                ("yaw_median", np.median, yaw),
+                ("yaw_p95", lambda v: np.percentile(v, 95), yaw),
+            )
+        },
     }
 
 
