@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from stepcast.atomic import atomic_directory, atomic_file, write_json
+from stepcast.atomic import atomic_directory, atomic_file, json_signature, write_json
 
 
 def test_directory_appears_whole_or_not_at_all(tmp_path):
@@ -23,15 +23,16 @@ def test_directory_appears_whole_or_not_at_all(tmp_path):
 def test_file_keeps_the_old_content_on_failure(tmp_path):
     target = tmp_path / "a.json"
     write_json(target, {"b": 1, "a": [1, 2]})
-    assert target.read_text() == json.dumps({"a": [1, 2], "b": 1}, indent=2) + "\n"
+    signed = {"a": [1, 2], "b": 1, "signature": json_signature({"a": [1, 2], "b": 1})}
+    assert target.read_text() == json.dumps(signed, indent=2) + "\n"  # key-sorted, signed
     with pytest.raises(ValueError), atomic_file(target) as tmp:
         tmp.write_text("garbage")
         raise ValueError
-    assert json.loads(target.read_text()) == {"a": [1, 2], "b": 1}
+    assert json.loads(target.read_text()) == signed
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
     with pytest.raises(TypeError):  # not JSON-serialisable: the file stays as it was
         write_json(target, {"x": object()})
-    assert json.loads(target.read_text()) == {"a": [1, 2], "b": 1}
+    assert json.loads(target.read_text()) == signed
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
 
 

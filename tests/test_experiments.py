@@ -145,7 +145,8 @@ def test_metrics_are_what_the_run_returned(quick_results):
     out, metrics = quick_results
     table = tidy(metrics)
     doc = json.loads((out / "metrics.json").read_text())
-    assert doc == json.loads(json.dumps(metrics_document(table, about_run(metrics))))
+    expected = json.loads(json.dumps(metrics_document(table, about_run(metrics))))
+    assert {k: v for k, v in doc.items() if k != "signature"} == expected
     assert "seconds" not in (out / "metrics.json").read_text()
     pd.testing.assert_frame_equal(pd.read_parquet(out / "tables.parquet"), table)
     read, about = read_results(out)

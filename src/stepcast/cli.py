@@ -72,12 +72,20 @@ def _command(text: str) -> tuple[float, float, float]:
     return values
 
 
+MAX_CLOCK_OFFSET = 86400.0  # [s]: two clocks of one recording day
+
+
 def _clock_offset(text: str) -> float | str:
     try:
-        return text if text == "auto" else _finite(text)
+        value = text if text == "auto" else _finite(text)
     except argparse.ArgumentTypeError:
         message = f"{text!r}: give seconds (robot clock minus capture clock) or 'auto'"
         raise argparse.ArgumentTypeError(message) from None
+    if value != "auto" and abs(value) > MAX_CLOCK_OFFSET:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a clock offset of at most {MAX_CLOCK_OFFSET:g} s either way, or 'auto'"
+        )
+    return value
 
 
 def _out(text: str) -> Path:
@@ -116,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text, **kw)
         if out is not None:
             p.add_argument("--out", type=_out, required=True, help=out)
+            p.add_argument("--wait", action="store_true", help="wait for a run writing --out")
         if force:
             p.add_argument("--force", action="store_true", help="replace stepcast's own output")
         return p
@@ -214,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _claim(args: argparse.Namespace, kind: str, *inputs: Path | None) -> None:
     from stepcast.atomic import claim_output
 
-    claim_output(args.out, kind, force=args.force, inputs=[p for p in inputs if p is not None])
+    claim_output(args.out, kind, args.force, [p for p in inputs if p is not None], args.wait)
 
 
 def _robot(args: argparse.Namespace):  # -> Individual, with the shipped feedback if asked
@@ -375,7 +384,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.subcommand not in HANDLERS:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
-    with handled() as received:
+    from stepcast.atomic import holding_claims
+
+    with handled() as received, holding_claims():
         try:
             said = HANDLERS[args.subcommand](args)
             text, code = said if isinstance(said, tuple) else (said, 0)

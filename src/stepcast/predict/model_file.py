@@ -19,7 +19,9 @@ from stepcast.robot.kinematics import body_plan_from_dict
 MODEL_FORMAT = "stepcast-footstep-model/1"  # the paper's lines on the paper's target
 #: Any model of ``models.MODELS`` for either target: named terms per axis.
 TERM_MODEL_FORMAT = "stepcast-footstep-model/2"
-TERM_FIELDS = ("format", "model", "description", "target", "axes", "configuration", "provenance")
+TERM_FIELDS = (
+    "format", "model", "description", "target", "axes", "configuration", "provenance", "signature"
+)  # fmt: skip
 
 
 def save_model(path: Path, predictor: LearnedPredictor, provenance: dict[str, object]) -> None:
@@ -53,7 +55,7 @@ def save_model(path: Path, predictor: LearnedPredictor, provenance: dict[str, ob
 
 
 #: Top-level fields of a model file.
-FIELDS = ("format", "model", "feature", "axes", "configuration", "provenance")
+FIELDS = ("format", "model", "feature", "axes", "configuration", "provenance", "signature")
 #: Largest magnitude of each line's slope [m/rad, rad/rad] and intercept [m, rad]: a KidSize
 #: robot's are about 0.3 and 0.1; anything near these bounds is no robot's walk.
 MAX_COEF, MAX_INTERCEPT, MAX_RESIDUAL = 10.0, 1.0, 1.0

@@ -106,7 +106,7 @@ def odometry(
                 plot_drift(drift_table(result["drift"], section="odometry"), ax, quantity)
             save_figure(fig, tmp / "drift.png")
         write_table(poses, tmp / "odometry.parquet")
-        write_json(tmp / "odometry.json", result)
+        write_json(tmp / "odometry.json", _no_nan(result))
     return {**result, "summary": _summary(result, predictor.name)}
 
 
@@ -117,9 +117,26 @@ def _summary(result: dict, name: str) -> str:
     if "drift" not in result:
         return line
     mine, base = result["drift"][f"{name} (footprint)"], result["drift"]["kinematic"]
-    h = "5" if "5" in mine else list(mine)[-1]
+    measured = [h for h in mine if mine[h]["windows"]]
+    if not measured:
+        return (
+            f"{line}; no window of {', '.join(f'{h} s' for h in mine)} of uninterrupted walking: "
+            "no drift measured"
+        )
+    h = "5" if "5" in measured else measured[-1]
     return (
         f"{line}; drift after {h} s {mine[h]['position_mean_cm']:.2f} cm, "
         f"{mine[h]['yaw_mean_deg']:.2f} deg (kinematic {base[h]['position_mean_cm']:.2f} cm, "
         f"{base[h]['yaw_mean_deg']:.2f} deg; {mine[h]['windows']} windows)"
     )
+
+
+def _no_nan(value: object) -> object:
+    """``value`` with NaN (a mean over no window) as null: JSON has no NaN."""
+    if isinstance(value, dict):
+        return {k: _no_nan(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_no_nan(v) for v in value]
+    if isinstance(value, float) and value != value:
+        return None
+    return value

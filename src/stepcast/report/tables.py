@@ -337,7 +337,8 @@ def read_results(folder: Path) -> tuple[pd.DataFrame, dict[str, object]]:
         )
     for c in ("value", "n", "low", "high"):
         table[c] = pd.to_numeric(table[c], errors="coerce").astype(float)
-    return table[list(COLUMNS)], {k: v for k, v in doc.items() if k not in ("rows", "format")}
+    about = {k: v for k, v in doc.items() if k not in ("rows", "format", "signature")}
+    return table[list(COLUMNS)], about
 
 
 __all__ = [

@@ -233,6 +233,11 @@ def read_robot_toml(path: Path) -> dict:
         return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RobotFileError(f"robot file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise RobotFileError(
+            f"robot {str(path)!r} is a folder; give a robot's name, a robot .toml file or an "
+            "MJCF .xml file"
+        ) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RobotFileError(f"robot file {str(path)!r} is not valid TOML: {exc}") from None
 

@@ -124,6 +124,12 @@ def read_leg_map(table: object, where: str) -> LegMap | None:
         joints.append(_listed(entry["joints"], f"{inside} joints", str))
         signs.append(_listed(entry["signs"], f"{inside} signs", int) if "signs" in entry else None)
         soles.append(_listed(entry.get("sole_geoms", []), f"{inside} sole_geoms", str))
+    if (signs[0] is None) != (signs[1] is None):
+        given, missing = ("left", "right") if signs[1] is None else ("right", "left")
+        raise InvalidConfigError(
+            f"{where}: [mjcf.legs.{given}] has signs but [mjcf.legs.{missing}] has none; give "
+            "both legs' signs, or neither (then they come from the model's axes)"
+        )
     for key in ("trunk", "head"):
         if key in table and not (isinstance(table[key], str) and table[key]):
             raise InvalidConfigError(

@@ -59,6 +59,28 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+_NOT_FINITE = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
+
+
+def _check_finite(path: Path) -> None:
+    """Refuse an MJCF file with a NaN or an infinity in any attribute (MuJoCo accepts both)."""
+    from xml.etree import ElementTree
+
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError):
+        return  # MuJoCo has parsed it; its own reading is the one that counts
+    for element in root.iter():
+        for attribute, value in element.attrib.items():
+            if any(token.lower() in _NOT_FINITE for token in value.split()):
+                name = element.get("name")
+                where = f"<{element.tag}{f' name={name!r}' if name else ''}>"
+                raise RobotFileError(
+                    f"MJCF file {str(path)!r}: {where} {attribute}={value!r} is not finite; "
+                    "valid: finite numbers"
+                )
+
+
 def read_spec(path: Path) -> tuple[mujoco.MjSpec, bool]:
     """The model file's spec, and whether its mesh geoms were dropped because their files are
     missing (with one notice)."""
@@ -67,6 +89,7 @@ def read_spec(path: Path) -> tuple[mujoco.MjSpec, bool]:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
         raise RobotFileError(f"MJCF file {str(path)!r} does not parse: {_one_line(exc)}") from None
+    _check_finite(path)
     meshdir = path.parent / (spec.meshdir or "")
     missing = [m for m in spec.meshes if m.file and not (meshdir / m.file).is_file()]
     if missing:

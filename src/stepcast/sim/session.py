@@ -56,6 +56,7 @@ METADATA = "session.json"
 C3D = "session.c3d"
 BAG = "session.gait.bag"  # with --bag: the gait log as a ROS 2 bag (mocap.robot_log.BagWriter)
 MAX_MINUTES = 600.0
+MIN_MINUTES = 1 / 60  # a session shorter than a second has no step to detect
 IMU_STREAM = 1  # the IMU's generator is np.random.default_rng([seed, IMU_STREAM])
 DEFAULT_CAPTURE = CaptureConfig()
 JOINT_COLUMNS = [f"{leg}_{joint}" for leg in LEGS for joint in JOINT_NAMES]
@@ -208,10 +209,13 @@ def walk_session(
     trunk, C3D, bag) as its chunks come, which keeps memory flat.
     """
     if not (
-        isinstance(minutes, int | float) and math.isfinite(minutes) and 0 < minutes <= MAX_MINUTES
+        isinstance(minutes, int | float)
+        and math.isfinite(minutes)
+        and MIN_MINUTES <= minutes <= MAX_MINUTES
     ):
         raise InvalidConfigError(
-            f"minutes={minutes!r}; valid: more than 0, at most {MAX_MINUTES:g}"
+            f"minutes={minutes!r}; valid: at least {MIN_MINUTES:g} (one second), at most "
+            f"{MAX_MINUTES:g}"
         )
     if not (isinstance(seed, int) and seed >= 0):
         raise InvalidConfigError(f"seed={seed!r}; valid: a non-negative integer")

@@ -36,6 +36,7 @@ from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.robot.individuals import Individual
 from stepcast.sim.imu import Imu
 from stepcast.sim.mjcf import DataGather, ModelIndex, load_model, matrix_quaternions
+from stepcast.sim.names import LAST_WARNING
 
 GRAVITY = 9.81  # [m/s^2]
 #: MuJoCo's warnings that mean the simulation has gone wrong (it resets the state on them).
@@ -45,13 +46,6 @@ UNSTABLE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
-_last_warning: list[str] = []
-
-
-def _keep_warning(message: str) -> None:
-    """MuJoCo's warning handler while stepcast simulates: instead of printing and appending to
-    ``MUJOCO_LOG.TXT`` in the working directory, keep the text for ``Body.check_stable``."""
-    _last_warning[:] = [message.strip()]
 
 
 @dataclass(frozen=True)
@@ -246,7 +240,6 @@ class Body:
         sim: SimulationConfig,
         imu_rng: np.random.Generator | None = None,
     ) -> None:
-        mujoco.set_mju_user_warning(_keep_warning)
         self.sim = sim
         self.model = load_model(individual, sim.physics_dt)
         self.index = ModelIndex.of(self.model)
@@ -346,7 +339,7 @@ class Body:
         """Raise ``PhysicsError`` if MuJoCo has warned that the simulation went unstable."""
         for kind in UNSTABLE:
             if self.data.warning[kind].number:
-                what = _last_warning[0] if _last_warning else mujoco.mjtWarning(kind).name
+                what = LAST_WARNING[0] if LAST_WARNING else mujoco.mjtWarning(kind).name
                 raise PhysicsError(
                     f"MuJoCo found the simulation unstable by t = {self.data.time:.2f} s ({what}); "
                     "the robot's servo gains, masses or inertias, or the physics step, do not "
