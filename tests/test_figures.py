@@ -62,3 +62,26 @@ def test_walk_and_planning_figures(tmp_path):
     assert "a hit" in drawn[0].lines[-1].get_label()  # the threshold line says what it is
     assert all(len(a.lines) == 3 for a in drawn)  # two methods and the hit radius
     plt.close(fig)
+
+
+def test_drift_figure_from_table_rows():
+    """The drift panel of the report and of `stepcast odometry`: one line per model, with its
+    intervals, the axes named by the quantity."""
+    from stepcast.report.figures import plot_drift
+    from stepcast.report.tables import drift_table
+
+    by = {
+        f"{h:g}": {"windows": 4, "position_mean_cm": h, "yaw_mean_deg": 2 * h,
+                   "position_mean_ci_cm": [0.5 * h, 1.5 * h], "yaw_mean_ci_deg": [h, 3 * h]}
+        for h in (1.0, 5.0)
+    }  # fmt: skip
+    table = drift_table({"hybrid/footprint": by, "kinematic/paper": by}, section="odometry")
+    fig, axes = plt.subplots(1, 2)
+    plot_drift(table, axes[0], "position")
+    plot_drift(table, axes[1], "heading")
+    assert axes[0].get_ylabel() == "position drift [cm]"
+    assert axes[1].get_ylabel() == "heading drift [deg]"
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == [
+        "hybrid/footprint", "kinematic/paper"
+    ]  # fmt: skip
+    plt.close(fig)

@@ -228,3 +228,30 @@ def test_no_drift_window_is_said_not_reported_as_nan():
     said = _summary(result, "m")
     assert "nan" not in said and "no window of 2 s" in said
     assert _no_nan(result)["drift"]["kinematic"]["2"]["position_mean_cm"] is None
+
+
+@pytest.mark.parametrize(
+    "argv, said",
+    [
+        (["population", "--robots", "random:1-2", "--out", "/proc/stepcast-test/pop"], "--out"),
+        (["population", "--robots", "random:1-1000000000", "--out", "{tmp}/p"],
+         "a study takes at most 100,000"),
+        (["population", "--robots", "random:1-2", "--workers", "1000", "--out", "{tmp}/p"],
+         "enough for at most"),
+        (["render", "--seconds", "1e9", "--out", "{tmp}/r.png"], "at most 600 s"),
+    ],
+)  # fmt: skip
+def test_limits_and_unwritable_studies_are_refused_up_front(tmp_path, capsys, argv, said):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    code, _, err = run(capsys, *argv)
+    assert one_line_error(code, err, said) and not list(tmp_path.iterdir())
+
+
+def test_a_study_whose_builds_all_fail_reports_each_and_exits_2(tmp_path, capsys):
+    out = tmp_path / "pf"
+    code, _, err = run(capsys, "population", "--robots", "random:1-2", "--minutes", "0.2",
+                       "--workers", "1", "--out", out)  # fmt: skip
+    assert code == 2 and "none of the 2 individuals could be evaluated" in err
+    assert err.strip().splitlines()[-1].startswith("stepcast: error:")
+    report = (out / "report.md").read_text()
+    assert "| random:1 |" in report and "| random:2 |" in report

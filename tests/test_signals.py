@@ -8,7 +8,9 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
+import time
 from pathlib import Path
 
 import psutil
@@ -98,3 +100,59 @@ def test_a_signal_stops_reproduce(tmp_path, point, signum):
 )
 def test_a_signal_stops_a_walk(tmp_path, point, signum):
     _try(["walk", "--minutes", "2"], tmp_path, point, signum)
+
+
+HOLD_CLUSTER = """
+import os, time
+from stepcast.engine import open_engine
+
+
+def where(_):
+    import tempfile
+    return os.getpid(), tempfile.gettempdir()
+
+
+if __name__ == "__main__":
+    with open_engine(2) as engine:
+        found = engine.map(where, [(0,), (1,)])
+        print(" ".join(str(pid) for pid, _ in found), found[0][1], flush=True)
+        time.sleep(60)
+"""
+
+
+def test_a_clusters_processes_end_with_a_killed_run_and_the_next_run_removes_its_scratch(
+    tmp_path,
+):
+    """Issue 27: SIGKILL leaves nothing running (Dask's workers end with the process that
+    started them); the scratch folder, which nothing could remove, goes with the next local
+    cluster (its name carries the dead run's pid)."""
+    import psutil
+
+    from stepcast.engine import open_engine
+
+    script = tmp_path / "hold.py"
+    script.write_text(HOLD_CLUSTER)
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    run = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, text=True, env=env
+    )
+    *pids, scratch = run.stdout.readline().split()  # the workers have run a task: a chosen point
+    family = [p.pid for p in psutil.Process(run.pid).children(recursive=True)]
+    assert {int(p) for p in pids} <= set(family)
+    run.kill()
+    run.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(psutil.pid_exists(p) for p in family):
+        time.sleep(0.2)
+    left = [p for p in family if psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"]
+    assert not left
+    assert Path(scratch).is_dir()  # SIGKILL: nothing ran to remove it
+    os.environ["TMPDIR"], before = str(tmp_path), os.environ.get("TMPDIR")
+    tempfile.tempdir = None
+    try:
+        with open_engine(2):
+            pass
+    finally:
+        os.environ.pop("TMPDIR") if before is None else os.environ.update(TMPDIR=before)
+        tempfile.tempdir = None
+    assert not Path(scratch).exists()

@@ -448,6 +448,29 @@ def _inside(inner: Path, outer: Path) -> bool:
     return True
 
 
+def lock_output(path: Path, wait: bool = False) -> None:
+    """Take ``path``'s lock (as ``claim_output`` does) for an output with rules of its own (a
+    study folder, resumed), and check that stepcast can write there."""
+    where = Path(os.path.abspath(path))
+    if where.is_dir():
+        _probe(where, where)
+    else:
+        _check_writable(where)
+    if where.parent.is_dir():
+        _lock(where, str(path), wait)
+
+
+def _probe(path: Path, folder: Path) -> None:
+    try:
+        probe = tempfile.mkdtemp(prefix=".stepcast-probe.", dir=folder)
+    except OSError as exc:
+        raise OutputError(
+            f"--out {str(path)!r} is not writable: cannot create anything in {str(folder)!r} "
+            f"({exc.strerror or exc})"
+        ) from None
+    os.rmdir(probe)
+
+
 def _check_writable(path: Path) -> None:
     """The nearest existing ancestor must be a directory in which stepcast can create entries."""
     parent = path.parent
@@ -457,14 +480,7 @@ def _check_writable(path: Path) -> None:
         parent = parent.parent
     if not parent.is_dir():
         raise OutputError(f"--out {str(path)!r}: {str(parent)!r} is not a directory")
-    try:
-        probe = tempfile.mkdtemp(prefix=".stepcast-probe.", dir=parent)
-    except OSError as exc:
-        raise OutputError(
-            f"--out {str(path)!r} is not writable: cannot create anything in {str(parent)!r} "
-            f"({exc.strerror or exc})"
-        ) from None
-    os.rmdir(probe)
+    _probe(path, parent)
 
 
 def write_table(frame, path: Path) -> Path:

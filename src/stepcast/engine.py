@@ -37,6 +37,46 @@ QUIET_WORKERS = {
 }
 
 
+WORKER_MEMORY = 0.5  # [GiB] a worker's share: its imports, MuJoCo, a session's buffers
+SCRATCH = "stepcast-dask-"  # the start of a local cluster's scratch folder's name in $TMPDIR
+
+
+def max_local_workers() -> tuple[int, str]:
+    """The most workers a local cluster here takes (two per core, as many as the memory
+    holds), and the machine in words."""
+    import psutil
+
+    cores = available_cores()
+    memory = psutil.virtual_memory().total / 2**30
+    most = max(1, min(2 * cores, int(memory / WORKER_MEMORY)))
+    return most, f"{cores} cores and {memory:.1f} GiB of memory"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_dead_scratch() -> None:
+    """Remove the scratch folders of local clusters whose stepcast run is gone (a SIGKILL)."""
+    import re
+
+    pattern = re.compile(rf"^{SCRATCH}(\d+)-")
+    try:
+        entries = list(os.scandir(tempfile.gettempdir()))
+    except OSError:
+        return
+    for entry in entries:
+        match = pattern.match(entry.name)
+        if match and entry.is_dir(follow_symlinks=False) and not _alive(int(match.group(1))):
+            shutil.rmtree(entry.path, ignore_errors=True)
+
+
 def available_cores() -> int:
     """The cores this process may run on (its CPU affinity, else the machine's count)."""
     try:
@@ -167,6 +207,13 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
     if scheduler is not None and workers is not None:
         raise StepcastError("--workers sizes the local cluster; a --scheduler has its own workers")
     workers = available_cores() if workers is None else workers
+    most, machine = max_local_workers()
+    if scheduler is None and workers > most:
+        raise StepcastError(
+            f"--workers {workers}: this machine has {machine}, enough for at most {most} local "
+            f"workers (two per core, {WORKER_MEMORY:g} GiB each); give --workers {most} or less, "
+            "or --scheduler for a cluster"
+        )
     if scheduler is None and workers <= 1:
         yield Engine(None)
         return
@@ -188,7 +235,8 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
         finally:
             client.close()
         return
-    scratch = tempfile.mkdtemp(prefix="stepcast-dask-")
+    _remove_dead_scratch()
+    scratch = tempfile.mkdtemp(prefix=f"{SCRATCH}{os.getpid()}-")
     cluster = client = None
     before = _children()
     try:
@@ -200,7 +248,8 @@ def open_engine(workers: int | None = None, scheduler: str | None = None) -> Ite
                 dashboard_address=":0",  # any free port: clusters side by side never clash
                 silence_logs=logging.CRITICAL,
                 local_directory=scratch,
-                env=WORKER_ENV,
+                # the workers' temporary files (a study's sessions) in the scratch, which goes
+                env={**WORKER_ENV, "TMPDIR": scratch},
             )
         client = Client(cluster)
         yield Engine(client, abort=lambda: _stop(cluster, before))

@@ -214,8 +214,8 @@ def plot_drift(table: pd.DataFrame, ax: Axes, quantity: str = "position") -> Axe
         h = by["detail"].str.removesuffix(" s").astype(float).to_numpy()
         order = np.argsort(h)
         v, lo, hi = (by[c].to_numpy()[order] for c in ("value", "low", "high"))
-        label = f"{model}/{target}" if target else model
-        ax.errorbar(h[order], v, yerr=[v - lo, hi - v], marker="o", ms=3, capsize=2, label=label)
+        name = f"{model}/{target}" if target else model
+        ax.errorbar(h[order], v, yerr=[v - lo, hi - v], marker="o", ms=3, capsize=2, label=name)
     ax.set_xlabel("horizon [s]")
     ax.set_ylabel(label)
     ax.set_xscale("log")

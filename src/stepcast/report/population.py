@@ -49,6 +49,9 @@ _RANGE = re.compile(r"^random:(\d+)-(\d+)$")
 _ONE = re.compile(r"^random:(\d+)$")
 
 
+MAX_INDIVIDUALS = 100_000  # a study's table and folder stay small enough to read whole
+
+
 def parse_robots(text: str) -> tuple[str, ...]:
     """``random:1-200`` or ``random:3,random:8`` -> the individuals' specs, in order.
 
@@ -64,6 +67,11 @@ def parse_robots(text: str) -> tuple[str, ...]:
                 raise InvalidConfigError(
                     f"--robots {part!r}: the range runs backwards; valid: random:A-B with A <= B, "
                     "e.g. random:1-200"
+                )
+            if len(specs) + last - first + 1 > MAX_INDIVIDUALS:
+                raise InvalidConfigError(
+                    f"--robots {text!r} names {len(specs) + last - first + 1:,} individuals; a "
+                    f"study takes at most {MAX_INDIVIDUALS:,} (each a session and its fits)"
                 )
             specs += [f"random:{n}" for n in range(first, last + 1)]
         elif one:

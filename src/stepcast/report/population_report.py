@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from stepcast.errors import StepcastError
 from stepcast.gait.control import GaitConfig
 from stepcast.predict.base import footstep_errors, unmirror
 from stepcast.predict.models import TermPredictor, target_values
@@ -530,17 +531,34 @@ def study_population(
 ) -> dict[str, object]:
     """``stepcast population``: every individual of ``config`` as a task on the engine (resuming
     the study folder ``out``), then the answers, figures and report. Returns the answers."""
-    from stepcast.atomic import atomic_file, write_json
+    from stepcast.atomic import atomic_file, lock_output, write_json
     from stepcast.engine import open_engine
     from stepcast.report.document import markdown_to_html
 
     folder = StudyFolder(out, config)
     folder.check()  # before the cluster starts, and nothing written until it has
+    lock_output(out)  # one run per study folder; held until the command ends
     start = time.perf_counter()
     with open_engine(workers, scheduler) as engine:
         folder.open()
         table = run_study(folder, engine, progress)
     wall = time.perf_counter() - start
+    failed = folder.table()
+    if failed["error"].notna().all():  # nothing to analyse: say why, each build
+        lines = ["# Population study: no individual evaluated", "", "| individual | error |"]
+        lines += ["|---|---|"] + [
+            f"| {r.individual} | {str(r.error).replace('|', '/')} |"
+            for r in failed.itertuples(index=False)
+        ]
+        markdown = "\n".join(lines) + "\n"
+        for name, text in (("report.md", markdown), ("report.html", markdown_to_html(markdown))):
+            with atomic_file(folder.path / name) as tmp:
+                tmp.write_text(text, encoding="utf-8")
+        first = failed.iloc[0]
+        raise StepcastError(
+            f"none of the {len(failed)} individuals could be evaluated ({first['individual']}: "
+            f"{first['error']}); every failure is in {str(folder.path / 'report.md')!r}"
+        )
     answers = analyse(folder)
     write_figures(folder.path, table, answers)
     write_json(folder.path / "answers.json", {"format": "stepcast-population-answers/1", **answers})

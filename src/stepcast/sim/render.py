@@ -67,6 +67,9 @@ def _frames(
             renderer.close()
 
 
+MAX_PICTURE_SECONDS = 600.0  # [s] walked before a picture: its commands are held in memory
+
+
 def render_picture(
     individual: Individual,
     out: Path,
@@ -169,5 +172,10 @@ def render(
         raise RenderError(
             f"--out {str(out)!r}: a picture is PNG; name it *.png (or animate a session with "
             "--session)"
+        )
+    if seconds is not None and seconds > MAX_PICTURE_SECONDS:
+        raise RenderError(
+            f"--seconds {seconds:g}: a picture is taken after at most {MAX_PICTURE_SECONDS:g} s "
+            "of walking"
         )
     return render_picture(load_robot(robot), out, command=command, seconds=seconds or 3.0)
