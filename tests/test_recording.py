@@ -191,3 +191,33 @@ def test_the_c3d_parser_dies_with_a_parent_that_is_killed(good_c3d, tmp_path):
     if alive:
         os.kill(child, signal.SIGKILL)
     assert not alive, "the parser child outlived its killed parent"
+
+
+def test_a_session_c3d_opens_in_another_reader_the_same(ariane_session):
+    """Issue 27: every parameter with the type the C3D format gives it, so that a reader other
+    than ezc3d (the ``c3d`` package, which reads TRIAL:ACTUAL_*_FIELD as 16-bit words) gets
+    the same frames, labels, units and values."""
+    import warnings
+
+    import c3d
+
+    from stepcast.mocap.c3d import read_c3d
+
+    ours = read_c3d(ariane_session / "session.c3d")
+    with (ariane_session / "session.c3d").open("rb") as f, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no analog data": a capture of markers only
+        reader = c3d.Reader(f)
+        trial = reader.get("TRIAL")
+        assert all(
+            trial.get(n).bytes_per_element == 2 for n in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD")
+        )
+        assert (reader.first_frame, reader.last_frame) == (
+            ours.first_frame, ours.first_frame + ours.n_frames - 1
+        )  # fmt: skip
+        assert reader.point_rate == ours.rate
+        assert reader.get("POINT").get("UNITS").string_value.strip() == ours.units == "mm"
+        assert tuple(label.strip() for label in reader.point_labels) == ours.labels
+        frames = np.array([points for _, points, _ in reader.read_frames()])
+    values = np.where(frames[..., 3:4] < 0, np.nan, frames[..., :3]) / 1000.0  # mm -> m
+    np.testing.assert_array_equal(np.isnan(values), np.isnan(ours.points))
+    np.testing.assert_allclose(values, ours.points, atol=1e-9, equal_nan=True)  # float32 both

@@ -24,6 +24,8 @@ def _ezc3d_whole(path, markers, rate):
     """The C3D file as ezc3d writes it from the whole array (stepcast's writer before streaming)."""
     import ezc3d
 
+    from stepcast.mocap.c3d import _integer_parameter
+
     n_frames, n_markers, _ = markers.shape
     c3d = ezc3d.c3d()
     c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
@@ -37,8 +39,11 @@ def _ezc3d_whole(path, markers, rate):
     c3d["data"]["points"] = points
     c3d["header"]["points"]["first_frame"] = FIRST_FRAME - 1
     last = FIRST_FRAME + n_frames - 1
-    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [FIRST_FRAME & 0xFFFF, FIRST_FRAME >> 16])
-    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [last & 0xFFFF, last >> 16])
+    # 16-bit integers, the format's type for them (ezc3d's add_parameter makes floats)
+    _integer_parameter(
+        c3d, "TRIAL", "ACTUAL_START_FIELD", [FIRST_FRAME & 0xFFFF, FIRST_FRAME >> 16]
+    )
+    _integer_parameter(c3d, "TRIAL", "ACTUAL_END_FIELD", [last & 0xFFFF, last >> 16])
     c3d.write(str(path))
 
 

@@ -333,6 +333,17 @@ def parameter_offsets(section: bytes, endian: str = "<") -> dict[tuple[str, str]
     return {(groups.get(g, ""), name): where for (g, name), where in found.items()}
 
 
+def _integer_parameter(c3d, group: str, name: str, words: list[int]) -> None:
+    """Add a parameter of 16-bit integers, the C3D format's type for it (ezc3d's
+    ``add_parameter`` makes every number a float); words above 32767 keep their bits."""
+    from ezc3d import ezc3d as types  # the SWIG module holds the type codes
+
+    c3d.add_parameter(group, name, [float(w) for w in words])
+    parameter = c3d["parameters"][group][name]
+    parameter["type"] = types.INT
+    parameter["value"] = np.array([w - 65536 if w > 32767 else w for w in words], dtype=int)
+
+
 class C3dStream:
     """A C3D file of marker trajectories written frame by frame (units mm, float data).
 
@@ -380,8 +391,8 @@ class C3dStream:
         # The header counts frames in 16 bits; like Vicon, say the true span in TRIAL (low and
         # high 16-bit words), which readers need past frame 65535.
         last_frame = first_frame + self.n_frames - 1
-        c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
-        c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [first_frame & 0xFFFF, first_frame >> 16])
+        for name in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD"):  # the end is patched below
+            _integer_parameter(c3d, "TRIAL", name, [first_frame & 0xFFFF, first_frame >> 16])
         fd, name = tempfile.mkstemp(prefix=".c3d-header.", suffix=".tmp.c3d", dir=self.path.parent)
         os.close(fd)
         try:
