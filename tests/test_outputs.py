@@ -64,7 +64,8 @@ def test_a_second_run_on_one_out_is_refused_or_waits(steps, tmp_path, capsys):
     child = _holder(out, "file", 30)
     try:
         code, _, err = run(capsys, "fit", steps, "--out", out)
-        assert one_line_error(code, err, f"another stepcast run (pid {child.pid}) is writing")
+        said = f"stepcast: error: another stepcast run (pid {child.pid}) is writing '{out}'"
+        assert one_line_error(code, err, said)
         assert not out.exists()
     finally:
         child.kill()

@@ -335,6 +335,8 @@ def claim_output(
             _lock(where, text, wait)
             remove_left_overs(where)
         return _claim(Path(path), text, kind, force, inputs)
+    except OutputError:  # an OSError too, and already one line
+        raise
     except OSError as exc:  # a name too long, a loop of links, no permission to look
         raise OutputError(f"--out {text!r} cannot be used: {exc.strerror or exc}") from None
 
