@@ -360,7 +360,13 @@ def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
     """Issue 26: the report's verdicts and sentences come from the numbers. Each result below is
     set one way, then the opposite way, and the claim or the sentence must turn with it."""
     from stepcast.report.claims import CONFIRMED, REFUTED, paper_claims
-    from stepcast.report.document import report_markdown
+    from stepcast.report.document import _drift_limits, _prediction
+
+    def prediction(t, about):  # the sections that hold the sentences (the whole report: 2 s)
+        return "\n".join(_prediction(t, set()))
+
+    def limits(t, about):
+        return "\n".join(_drift_limits(t))
 
     _, metrics = quick_results
     table, about = tidy(metrics), about_run(metrics)
@@ -407,8 +413,8 @@ def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
     honest = _set(
         _set(table, 0.7, 0.6, 0.8, folds="random", **keys), 0.5, 0.4, 0.6, folds="blocks", **keys
     )
-    assert "the random folds' error is 29% lower" in report_markdown(flatter, about)
-    assert "the random folds' error is 40% higher" in report_markdown(honest, about)
+    assert "the random folds' error is 29% lower" in prediction(flatter, about)
+    assert "the random folds' error is 40% higher" in prediction(honest, about)
 
     # prose: the kinematic yaw error alternates between the legs, or it does not
     keys = {
@@ -417,10 +423,10 @@ def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
         "model": "kinematic",
         "metric": "yaw_lag1",
     }
-    assert "On ariane the kinematic model's yaw error alternates" in report_markdown(
+    assert "On ariane the kinematic model's yaw error alternates" in limits(
         _set(table, -0.5, np.nan, np.nan, **keys), about
     )
-    text = report_markdown(_set(table, 0.5, np.nan, np.nan, **keys), about)
+    text = limits(_set(table, 0.5, np.nan, np.nan, **keys), about)
     assert "On ariane the kinematic model's yaw error alternates" not in text
     assert "On ariane consecutive yaw errors of the kinematic model are positively" in text
 
@@ -431,8 +437,8 @@ def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
     sd = float(hybrid["value"].iloc[0])
     little = _set(table, sd, np.nan, np.nan, model="hybrid + boosted trees", **keys)
     part = _set(table, sd / 2, np.nan, np.nan, model="hybrid + boosted trees", **keys)
-    assert "On ariane" in report_markdown(little, about)
-    said = report_markdown(little, about).split("On ariane", 1)[1].split("\n")[0]
+    assert "On ariane" in limits(little, about)
+    said = limits(little, about).split("On ariane", 1)[1].split("\n")[0]
     assert "explains little" in said and "robot's own state" in said
-    said = report_markdown(part, about).split("On ariane", 1)[1].split("\n")[0]
+    said = limits(part, about).split("On ariane", 1)[1].split("\n")[0]
     assert "explains part" in said and "robot's own state" not in said
