@@ -17,6 +17,7 @@ import pandas as pd
 
 from stepcast.intervals import compare
 from stepcast.plan.closed_loop import HIT_POSITION
+from stepcast.report.tables import one, select
 
 CONFIRMED, REFUTED, NOT_COMPARABLE = "confirmed", "refuted", "not comparable"
 
@@ -50,29 +51,29 @@ class Claim:
     rule: str  # how the verdict is decided
 
 
-def _rows(t: pd.DataFrame, **keys: str) -> pd.DataFrame:
-    mask = np.ones(len(t), dtype=bool)
-    for k, v in keys.items():
-        mask &= (t[k] == v).to_numpy()
-    return t[mask]
-
-
-def _one(t: pd.DataFrame, **keys: str) -> pd.Series | None:
-    found = _rows(t, **keys)
-    return found.iloc[0] if len(found) == 1 else None
-
-
 NBSP = "\u00a0"  # inside a value with its interval, so that a table never breaks it
 
 
-def _ci(r: pd.Series, scale: float = 1.0, digits: int = 2) -> str:
-    f = f"{{:.{digits}f}}"
+def number_text(v: float | None, digits: int = 2, sign: bool = False) -> str:
+    """A number as the report writes it; ``-`` where there is none."""
+    if v is None or not np.isfinite(v):
+        return "-"
+    return f"{v:+.{digits}f}" if sign else f"{v:.{digits}f}"
+
+
+def interval_text(r, digits: int = 2, scale: float = 1.0, sign: bool = False) -> str:
+    """A row's ``value [low, high]`` (the value alone where it has no interval), held together
+    by no-break spaces; ``-`` for no row."""
+    if r is None:
+        return "-"
+    value = number_text(scale * r["value"], digits, sign)
     if not (np.isfinite(r["low"]) and np.isfinite(r["high"])):
-        return f.format(scale * r["value"])
-    return (
-        f"{f.format(scale * r['value'])}{NBSP}[{f.format(scale * r['low'])},{NBSP}"
-        f"{f.format(scale * r['high'])}]"
+        return value
+    low, high = (
+        number_text(scale * r["low"], digits, sign),
+        number_text(scale * r["high"], digits, sign),
     )
+    return f"{value}{NBSP}[{low},{NBSP}{high}]"
 
 
 def _has_interval(r) -> bool:
@@ -90,7 +91,7 @@ def _listed(names: list[str], most: int = 4) -> str:
 def _detection(t: pd.DataFrame) -> Claim:
     rule = f"confirmed if precision and recall are at least {DETECTED:.0%} in the paper's form"
     claim, paper = "Eq. 9 identifies the steps", "|h_l - h_r| + |v_l - v_r| < 0.01 (units unstated)"
-    rows = _rows(t, section="detection", group="designed", mode="open loop")
+    rows = select(t, section="detection", group="designed", mode="open loop")
 
     def worst(model: str) -> tuple[float, float]:
         mine = rows[rows["model"] == model]
@@ -120,7 +121,7 @@ def _detection(t: pd.DataFrame) -> Claim:
 def _linear(t: pd.DataFrame) -> Claim:
     rule = f"confirmed if each line has R^2 of at least {LINEAR_R2:g} on the steps"
     claim = "Each footstep component is a linear function of one leg angle (Fig. 8)"
-    r2 = _rows(t, section="lines", group="designed", metric="r2")
+    r2 = select(t, section="lines", group="designed", metric="r2")
     ours = ", ".join(f"{r.target} R^2 {r.value:.2f}" for r in r2.itertuples())
     low = r2[r2["value"] < LINEAR_R2]
     if r2.empty:
@@ -138,7 +139,7 @@ def _linear(t: pd.DataFrame) -> Claim:
 def _yaw_identity(t: pd.DataFrame) -> Claim:
     rule = f"confirmed if the yaw line's slope is within {IDENTITY_SLOPE:g} of 1"
     claim = "The yaw map is almost the identity"
-    r = _one(t, section="lines", group="designed", target="yaw", metric="slope")
+    r = one(t, section="lines", group="designed", target="yaw", metric="slope")
     if r is None:
         return Claim(claim, "almost identity", "-", NOT_COMPARABLE, "no yaw line", rule)
     ours = f"slope {r['value']:.3f}"
@@ -150,7 +151,7 @@ def _yaw_identity(t: pd.DataFrame) -> Claim:
 def _beats(t: pd.DataFrame, folds: tuple[str, ...]) -> dict[str, list[str]]:
     """The rows of the prediction table (``folds``) by the verdict of learned - kinematic:
     ``beats``, ``tie``, ``loses``, or ``none`` (no interval)."""
-    rows = _rows(
+    rows = select(
         t, section="prediction", model="learned vs kinematic", metric="position_difference_cm"
     )
     out: dict[str, list[str]] = {"beats": [], "tie": [], "loses": [], "none": []}
@@ -189,13 +190,13 @@ def _cv_error(t: pd.DataFrame) -> Claim:
     )
     claim = "4-fold cross-validated error of the learned model, full set"
     keys = {"section": "prediction", "group": "designed", "robot": "all", "model": "learned"}
-    r = _one(t, folds="random", metric="position_mean_cm", **keys)
-    b = _one(t, folds="blocks", metric="position_mean_cm", **keys)
+    r = one(t, folds="random", metric="position_mean_cm", **keys)
+    b = one(t, folds="blocks", metric="position_mean_cm", **keys)
     paper = f"about {PAPER_CV_ERROR_CM:g} cm"
     if r is None:
         return Claim(claim, paper, "-", NOT_COMPARABLE, "no full-set row", rule)
-    ours = f"{_ci(r)} cm (random folds)" + (
-        f"; {_ci(b)} cm (folds of time)" if b is not None else ""
+    ours = f"{interval_text(r)} cm (random folds)" + (
+        f"; {interval_text(b)} cm (folds of time)" if b is not None else ""
     )
     if not _has_interval(r):
         return Claim(claim, paper, ours, NOT_COMPARABLE, NO_INTERVALS, rule)
@@ -213,11 +214,11 @@ def _ariane_conny(t: pd.DataFrame) -> Claim:
     claim = "Ariane is predicted better than Conny (Conny stumbles)"
     keys = {"section": "prediction", "group": "designed", "folds": "random", "model": "learned",
             "metric": "position_mean_cm"}  # fmt: skip
-    a, c = _one(t, robot="ariane", **keys), _one(t, robot="conny", **keys)
+    a, c = one(t, robot="ariane", **keys), one(t, robot="conny", **keys)
     paper = "ariane 1.1 cm, conny worse"
     if a is None or c is None:
         return Claim(claim, paper, "-", NOT_COMPARABLE, "ariane or conny missing", rule)
-    ours = f"ariane {_ci(a)} cm, conny {_ci(c)} cm"
+    ours = f"ariane {interval_text(a)} cm, conny {interval_text(c)} cm"
     if not (_has_interval(a) and _has_interval(c)):
         return Claim(claim, paper, ours, NOT_COMPARABLE, NO_INTERVALS, rule)
     if a["high"] < c["low"]:
@@ -231,7 +232,7 @@ def _transfer(t: pd.DataFrame) -> Claim:
     rule = "confirmed if every transfer row's learned - kinematic interval is below 0"
     claim = "Models trained on 500 steps of the other robot still beat kinematics"
     judged = _judge_rows(_beats(t, ("transfer",)), claim, "all beat", rule)
-    rows = _rows(
+    rows = select(
         t, section="prediction", folds="transfer", model="learned", metric="position_mean_cm"
     )
     trained = sorted({d.split()[2] for d in rows["detail"] if d})
@@ -251,12 +252,12 @@ def _exhausted(t: pd.DataFrame) -> Claim:
     claim = (
         "Table 1: the residuals do not correlate with the leg angles: the lines exhaust the data"
     )
-    rows = _rows(t, section="correlation", group="designed", folds="blocks", metric="pearson_r")
+    rows = select(t, section="correlation", group="designed", folds="blocks", metric="pearson_r")
     if rows.empty:
         return Claim(claim, "largest |r| 0.241", "-", NOT_COMPARABLE, "no correlations", rule)
     top = rows.iloc[int(np.argmax(np.abs(rows["value"].to_numpy())))]
     paper = PAPER_TABLE_1[top["target"]][top["detail"]]
-    ours = f"largest: {top['target']} residual with leg {top['detail']}, r = {_ci(top)}"
+    ours = f"largest: {top['target']} residual with leg {top['detail']}, r = {interval_text(top)}"
     if abs(top["value"]) <= NO_CORRELATION:
         return Claim(claim, "largest |r| 0.241", ours, CONFIRMED, "no |r| above the rule's", rule)
     return Claim(
@@ -268,18 +269,16 @@ def _exhausted(t: pd.DataFrame) -> Claim:
 def _non_linear(t: pd.DataFrame) -> Claim:
     rule = "refuted if the paired interval of non-linear - lines lies below 0, else confirmed"
     claim = "A non-linear model (eq. 15) is not significantly better"
-    r = _one(t, section="models", group="designed", model="non-linear (3 leg angles) vs linear (paper)",
+    r = one(t, section="models", group="designed", model="non-linear (3 leg angles) vs linear (paper)",
              metric="position_difference_cm")  # fmt: skip
-    lines = _one(
+    lines = one(
         t, section="models", group="designed", model="linear (paper)", metric="position_mean_cm"
     )
     if r is None or lines is None:
         return Claim(claim, "no better", "-", NOT_COMPARABLE, "no model comparison", rule)
     share = abs(r["value"]) / lines["value"]
     side = "below" if r["value"] < 0 else "above"
-    ours = (
-        f"non-linear - lines = {_ci(r)} cm ({share:.0%} {side} the lines' {lines['value']:.2f} cm)"
-    )
+    ours = f"non-linear - lines = {interval_text(r)} cm ({share:.0%} {side} the lines' {lines['value']:.2f} cm)"
     if not _has_interval(r):
         return Claim(claim, "no better", ours, NOT_COMPARABLE, NO_INTERVALS, rule)
     verdict = compare(r["low"], r["high"])
@@ -292,10 +291,10 @@ def _non_linear(t: pd.DataFrame) -> Claim:
 def _grows(t: pd.DataFrame) -> Claim:
     rule = "confirmed if Spearman's rho of the learned error with the step size has its interval above 0"
     claim = "The error grows with the distance from the zero step (Fig. 9)"
-    r = _one(t, section="step_size", group="designed", model="learned", metric="spearman_rho")
+    r = one(t, section="step_size", group="designed", model="learned", metric="spearman_rho")
     if r is None:
         return Claim(claim, "grows", "-", NOT_COMPARABLE, "no step sizes", rule)
-    ours = f"rho = {_ci(r)} (in-sample errors)"
+    ours = f"rho = {interval_text(r)} (in-sample errors)"
     if not _has_interval(r):
         return Claim(claim, "grows", ours, NOT_COMPARABLE, NO_INTERVALS, rule)
     if r["low"] > 0:
@@ -307,7 +306,7 @@ def _grows(t: pd.DataFrame) -> Claim:
 
 def _gait_property(t: pd.DataFrame, claim: str, paper: float, metric: str, what: str) -> Claim:
     rule = "not comparable: set by the gait's settings, not by the method; ours is shown"
-    r = _one(t, section="step_size", group="designed", metric=metric)
+    r = one(t, section="step_size", group="designed", metric=metric)
     ours = "-" if r is None else f"{r['value']:.1f} cm"
     return Claim(claim, f"{paper:g} cm", ours, NOT_COMPARABLE, what, rule)
 
@@ -315,9 +314,9 @@ def _gait_property(t: pd.DataFrame, claim: str, paper: float, metric: str, what:
 def _accuracy(t: pd.DataFrame) -> Claim:
     rule = f"confirmed if 1 - error / mean |p| is at least the paper's {PAPER_ACCURACY:.2%}"
     claim = "Prediction is '90.97 % accurate' (error / mean step)"
-    e = _one(t, section="prediction", group="designed", robot="all", folds="random", model="learned",
+    e = one(t, section="prediction", group="designed", robot="all", folds="random", model="learned",
              metric="position_mean_cm")  # fmt: skip
-    p = _one(t, section="step_size", group="designed", metric="paper_sense_mean_cm")
+    p = one(t, section="step_size", group="designed", metric="paper_sense_mean_cm")
     if e is None or p is None:
         return Claim(claim, "90.97 %", "-", NOT_COMPARABLE, "no error or step size", rule)
     accuracy = 1 - e["value"] / p["value"]
@@ -339,7 +338,7 @@ def _tennis_ball(t: pd.DataFrame) -> Claim:
         f"{100 * HIT_POSITION:g} cm and 5 deg) is at least {TENNIS_BALL_HITS:.0%} in some mode"
     )
     claim = "Accurate enough to plan steps onto a tennis ball (future work)"
-    rows = _rows(
+    rows = select(
         t, section="planning", model="planner, learned model", metric="hit_share", detail=""
     )
     if rows.empty:
@@ -347,7 +346,7 @@ def _tennis_ball(t: pd.DataFrame) -> Claim:
     parts, short = [], []
     for robot, mine in rows.groupby("robot", sort=False):
         best = mine.iloc[int(np.argmax(mine["low"].to_numpy()))]
-        parts.append(f"{robot} {_ci(best, 100, 0)} % ({best['mode']})")
+        parts.append(f"{robot} {interval_text(best, 0, 100)} % ({best['mode']})")
         if not best["low"] >= TENNIS_BALL_HITS:
             short.append(robot)
     ours = "; ".join(parts)

@@ -19,9 +19,9 @@ import pandas as pd
 from stepcast.intervals import BLOCK_SECONDS, RESAMPLES, compare
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
 from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS
-from stepcast.report.claims import NBSP, PAPER_TABLE_1, paper_claims
+from stepcast.report.claims import PAPER_TABLE_1, interval_text, number_text, paper_claims
 from stepcast.report.planning import METHODS, TARGET_DISTANCE
-from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP
+from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP, one, select
 
 if TYPE_CHECKING:
     from stepcast.report.results import Results
@@ -40,41 +40,6 @@ MODES = (OPEN_LOOP, FEEDBACK)
 
 
 # ---------------------------------------------------------------- formatting helpers
-
-
-def _rows(t: pd.DataFrame, **keys: str) -> pd.DataFrame:
-    mask = np.ones(len(t), dtype=bool)
-    for k, v in keys.items():
-        mask &= (t[k] == v).to_numpy()
-    return t[mask]
-
-
-def _get(t: pd.DataFrame, **keys: str) -> dict | None:
-    """The one row of ``t`` with ``keys``, as a dict (None where there is none or several);
-    read from the columns, since a pandas row selection costs milliseconds."""
-    mask = np.ones(len(t), dtype=bool)
-    for k, v in keys.items():
-        mask &= t[k].to_numpy() == v
-    at = np.flatnonzero(mask)
-    return {c: t[c].to_numpy()[at[0]] for c in t.columns} if len(at) == 1 else None
-
-
-def _num(v: float, digits: int = 2, sign: bool = False) -> str:
-    if v is None or not np.isfinite(v):
-        return "-"
-    return f"{v:+.{digits}f}" if sign else f"{v:.{digits}f}"
-
-
-def _ci(r: pd.Series | None, digits: int = 2, scale: float = 1.0, sign: bool = False) -> str:
-    """``value [low, high]`` (or the value alone where it has no interval), held together by
-    no-break spaces."""
-    if r is None:
-        return "-"
-    value = _num(scale * r["value"], digits, sign)
-    if not (np.isfinite(r["low"]) and np.isfinite(r["high"])):
-        return value
-    low, high = _num(scale * r["low"], digits, sign), _num(scale * r["high"], digits, sign)
-    return f"{value}{NBSP}[{low},{NBSP}{high}]"
 
 
 def _verdict(r: pd.Series | None, lower_is_better: bool = True) -> str:
@@ -103,12 +68,23 @@ def _figure(name: str, title: str, shown: set[str]) -> list[str]:
 
 def _robots(t: pd.DataFrame, group: str) -> list[str]:
     return list(
-        _rows(t, section="steps", group=group, metric="usable").query("robot != 'all'")["robot"]
+        select(t, section="steps", group=group, metric="usable").query("robot != 'all'")["robot"]
     )
 
 
 def _robot_label(t: pd.DataFrame, group: str, robot: str) -> str:
     return " + ".join(_robots(t, group)) + " (pooled)" if robot == "all" else robot
+
+
+def _models(t: pd.DataFrame) -> list[tuple[str, str, str]]:
+    """(model, target, name) of each model in ``t``, in order: ``name`` is ``model/target``
+    (the model alone without a target); rows of no model and paired comparisons left out."""
+    pairs = dict.fromkeys(zip(t["model"], t["target"], strict=True))
+    return [
+        (m, target, f"{m}/{target}" if target else m)
+        for m, target in pairs
+        if m and " vs " not in m
+    ]
 
 
 def _groups(t: pd.DataFrame) -> list[str]:
@@ -122,7 +98,7 @@ def _introduction(t: pd.DataFrame, about: dict) -> list[str]:
     config = about["config"]
     parts = []
     for group in _groups(t):
-        per = _rows(t, section="steps", group=group, metric="usable")
+        per = select(t, section="steps", group=group, metric="usable")
         counts = ", ".join(f"{r.robot} {r.value:.0f}" for r in per.itertuples() if r.robot != "all")
         parts.append(counts)
     imported = (about.get("imported") or {}).get("robots") or []
@@ -173,20 +149,20 @@ def _prediction(t: pd.DataFrame, shown: set[str]) -> list[str]:
     sentences, each made from the rows it reads)."""
     rows, yaw = [], []
     for group in _groups(t):
-        mine = _rows(t, section="prediction", group=group)
+        mine = select(t, section="prediction", group=group)
         keys = mine[["robot", "folds", "detail"]].drop_duplicates()
         for robot, folds, detail in keys.itertuples(index=False):
-            at = _rows(mine, robot=robot, folds=folds, detail=detail)
+            at = select(mine, robot=robot, folds=folds, detail=detail)
             label, folds_label = _data_label(t, group, robot, folds, detail)
-            diff = _get(at, model="learned vs kinematic", metric="position_difference_cm")
+            diff = one(at, model="learned vs kinematic", metric="position_difference_cm")
             rows.append(
                 [label, folds_label]
-                + [_ci(_get(at, model=n, metric="position_mean_cm")) for n in PREDICTORS]
-                + [_ci(diff, sign=True), _verdict(diff)]
+                + [interval_text(one(at, model=n, metric="position_mean_cm")) for n in PREDICTORS]
+                + [interval_text(diff, sign=True), _verdict(diff)]
             )
             yaw.append(
                 [label, folds_label]
-                + [_ci(_get(at, model=n, metric="yaw_mean_deg")) for n in PREDICTORS]
+                + [interval_text(one(at, model=n, metric="yaw_mean_deg")) for n in PREDICTORS]
             )
     lines = [
         "",
@@ -203,8 +179,8 @@ def _prediction(t: pd.DataFrame, shown: set[str]) -> list[str]:
     ]
     for group in _groups(t):
         keys = {"section": "prediction", "group": group, "robot": "all", "model": "learned"}
-        a = _get(t, folds="random", metric="position_mean_cm", **keys)
-        b = _get(t, folds="blocks", metric="position_mean_cm", **keys)
+        a = one(t, folds="random", metric="position_mean_cm", **keys)
+        b = one(t, folds="blocks", metric="position_mean_cm", **keys)
         if a is not None and b is not None:
             share = (b["value"] - a["value"]) / b["value"]
             label = _robot_label(t, group, "all")
@@ -245,19 +221,22 @@ def _baselines(t: pd.DataFrame) -> list[str]:
     learned = [n for n in BASELINE_PREDICTORS if n not in ("kinematic", "calibrated kinematic")]
     errors, pairs = [], []
     for group in _groups(t):
-        mine = _rows(t, section="baseline", group=group)
+        mine = select(t, section="baseline", group=group)
         keys = mine[["robot", "folds", "detail"]].drop_duplicates()
         for robot, folds, detail in keys.itertuples(index=False):
-            at = _rows(mine, robot=robot, folds=folds, detail=detail)
+            at = select(mine, robot=robot, folds=folds, detail=detail)
             data = list(_data_label(t, group, robot, folds, detail))
             errors.append(
                 data
-                + [_ci(_get(at, model=n, metric="position_mean_cm")) for n in BASELINE_PREDICTORS]
+                + [
+                    interval_text(one(at, model=n, metric="position_mean_cm"))
+                    for n in BASELINE_PREDICTORS
+                ]
             )
             cells = []
             for n in learned:
-                d = _get(at, model=f"{n} vs calibrated kinematic", metric="position_difference_cm")
-                cells.append(f"{_ci(d, sign=True)} {_verdict(d)}")
+                d = one(at, model=f"{n} vs calibrated kinematic", metric="position_difference_cm")
+                cells.append(f"{interval_text(d, sign=True)} {_verdict(d)}")
             pairs.append(data + cells)
     if not errors:
         return []
@@ -288,16 +267,28 @@ def _exhaustion(t: pd.DataFrame, shown: set[str]) -> list[str]:
         "construction.",
     ]
     for group in _groups(t):
-        mine = _rows(t, section="correlation", group=group, metric="pearson_r")
+        mine = select(t, section="correlation", group=group, metric="pearson_r")
         rows = []
         for axis, by in PAPER_TABLE_1.items():
             for angle, paper in by.items():
-                inside = _get(mine, folds="in-sample", target=axis, detail=angle)
-                held = _get(mine, folds="blocks", target=axis, detail=angle)
+                inside = one(mine, folds="in-sample", target=axis, detail=angle)
+                held = one(mine, folds="blocks", target=axis, detail=angle)
                 rows.append(
-                    [axis, angle, f"{paper:.3f}", _ci(inside, sign=True), _ci(held, sign=True)]
+                    [
+                        axis,
+                        angle,
+                        f"{paper:.3f}",
+                        interval_text(inside, sign=True),
+                        interval_text(held, sign=True),
+                    ]
                     if group == DESIGNED
-                    else [axis, angle, "", _ci(inside, sign=True), _ci(held, sign=True)]
+                    else [
+                        axis,
+                        angle,
+                        "",
+                        interval_text(inside, sign=True),
+                        interval_text(held, sign=True),
+                    ]
                 )
         lines += [
             "",
@@ -309,16 +300,16 @@ def _exhaustion(t: pd.DataFrame, shown: set[str]) -> list[str]:
         "minus the paper's lines on the same steps.",
     ]
     for group in _groups(t):
-        mine = _rows(t, section="models", group=group)
+        mine = select(t, section="models", group=group)
         names = [n for n in dict.fromkeys(mine["model"]) if " vs " not in n]
         rows = []
         for n in names:
-            d = _get(mine, model=f"{n} vs linear (paper)", metric="position_difference_cm")
+            d = one(mine, model=f"{n} vs linear (paper)", metric="position_difference_cm")
             rows.append(
                 [
                     n,
-                    _ci(_get(mine, model=n, metric="position_mean_cm")),
-                    _ci(d, sign=True),
+                    interval_text(one(mine, model=n, metric="position_mean_cm")),
+                    interval_text(d, sign=True),
                     _verdict(d),
                 ]
             )
@@ -336,10 +327,10 @@ def _exhaustion(t: pd.DataFrame, shown: set[str]) -> list[str]:
 
 
 def _exhaustion_sentence(t: pd.DataFrame, group: str) -> list[str]:
-    mine = _rows(t, section="models", group=group)
+    mine = select(t, section="models", group=group)
     diffs = mine[mine["metric"] == "position_difference_cm"]
     better = diffs[diffs["high"] < 0]
-    held = _rows(t, section="correlation", group=group, folds="blocks", metric="pearson_r")
+    held = select(t, section="correlation", group=group, folds="blocks", metric="pearson_r")
     if better.empty:
         return ["No richer model here beats the paper's lines on the same steps.", ""]
     best = better.iloc[int(np.argmin(better["value"].to_numpy()))]
@@ -361,10 +352,10 @@ def _exhaustion_sentence(t: pd.DataFrame, group: str) -> list[str]:
 def _step_size(t: pd.DataFrame, shown: set[str]) -> list[str]:
     rows = []
     for group in _groups(t):
-        mine = _rows(t, section="step_size", group=group)
+        mine = select(t, section="step_size", group=group)
 
         def value(metric: str, model: str = "", _m: pd.DataFrame = mine) -> pd.Series | None:
-            return _get(_m, metric=metric, model=model)
+            return one(_m, metric=metric, model=model)
 
         shares = ", ".join(
             f"{n} {100 * value('error_share', n)['value']:.0f} %"
@@ -374,12 +365,12 @@ def _step_size(t: pd.DataFrame, shown: set[str]) -> list[str]:
         rows.append(
             [
                 _robot_label(t, group, "all"),
-                _num(value("paper_sense_mean_cm")["value"], 1),
-                _num(value("zero_step_cm")["value"], 1),
-                _num(value("working_space_cm")["value"], 1),
-                _num(value("mean_cm")["value"], 1),
+                number_text(value("paper_sense_mean_cm")["value"], 1),
+                number_text(value("zero_step_cm")["value"], 1),
+                number_text(value("working_space_cm")["value"], 1),
+                number_text(value("mean_cm")["value"], 1),
                 shares,
-                _ci(value("spearman_rho", "learned"), sign=True),
+                interval_text(value("spearman_rho", "learned"), sign=True),
             ]
         )
     return [
@@ -412,7 +403,7 @@ def _step_size(t: pd.DataFrame, shown: set[str]) -> list[str]:
 
 
 def _dead_reckoning(t: pd.DataFrame, shown: set[str]) -> list[str]:
-    dr = _rows(t, section="dead_reckoning")
+    dr = select(t, section="dead_reckoning")
     if dr.empty:
         return []
     lines = [
@@ -426,24 +417,28 @@ def _dead_reckoning(t: pd.DataFrame, shown: set[str]) -> list[str]:
     ]
     goal_rows = []
     for robot in dict.fromkeys(dr["robot"]):
-        mine = _rows(dr, robot=robot)
+        mine = select(dr, robot=robot)
         horizons = [d for d in dict.fromkeys(mine["detail"]) if "," not in d]
-        models = list(dict.fromkeys(mine["model"] + "/" + mine["target"]))
         rows = []
-        for name in models:
-            model, target = name.split("/")
-            at = _rows(mine, model=model, target=target)
+        for model, target, name in _models(mine):
+            at = select(mine, model=model, target=target)
             cells = []
             for h in horizons:
-                p = _get(at, detail=h, metric="position_mean_cm")
-                y = _get(at, detail=h, metric="yaw_mean_deg")
-                cells.append(f"{_num(p['value'], 1)} / {_num(y['value'], 1)}" if p["n"] else "-")
+                p = one(at, detail=h, metric="position_mean_cm")
+                y = one(at, detail=h, metric="yaw_mean_deg")
+                cells.append(
+                    f"{number_text(p['value'], 1)} / {number_text(y['value'], 1)}"
+                    if p["n"]
+                    else "-"
+                )
             rows.append([name, *cells])
             if name != "kinematic/paper":
-                pr = _get(at, detail="5 s", metric="position_ratio_to_kinematic")
-                yr = _get(at, detail="5 s", metric="yaw_ratio_to_kinematic")
+                pr = one(at, detail="5 s", metric="position_ratio_to_kinematic")
+                yr = one(at, detail="5 s", metric="yaw_ratio_to_kinematic")
                 if pr is not None and yr is not None:
-                    goal_rows.append([robot, name, _ci(pr), _ci(yr), _goal(pr, yr)])
+                    goal_rows.append(
+                        [robot, name, interval_text(pr), interval_text(yr), _goal(pr, yr)]
+                    )
         lines += [
             "",
             f"**{robot}**",
@@ -476,15 +471,16 @@ def _goal(pr: pd.Series, yr: pd.Series) -> str:
 def _regions(dr: pd.DataFrame) -> list[str]:
     rows = []
     for robot in dict.fromkeys(dr["robot"]):
-        mine = _rows(dr, robot=robot, metric="position_mean_cm")
-        for name in dict.fromkeys(mine["model"] + "/" + mine["target"]):
-            model, target = name.split("/")
-            at = _rows(mine, model=model, target=target)
+        mine = select(dr, robot=robot, metric="position_mean_cm")
+        for model, target, name in _models(mine):
+            at = select(mine, model=model, target=target)
             cells = []
             for region in ("straight", "lateral", "turning", "mixed"):
-                r = _get(at, detail=f"5 s, {region}")
+                r = one(at, detail=f"5 s, {region}")
                 cells.append(
-                    f"{_num(r['value'], 1)} ({r['n']:.0f})" if r is not None and r["n"] else "-"
+                    f"{number_text(r['value'], 1)} ({r['n']:.0f})"
+                    if r is not None and r["n"]
+                    else "-"
                 )
             rows.append([robot, name, *cells])
     return [
@@ -494,7 +490,7 @@ def _regions(dr: pd.DataFrame) -> list[str]:
 
 
 def _drift_limits(t: pd.DataFrame) -> list[str]:
-    lim = _rows(t, section="drift_limits")
+    lim = select(t, section="drift_limits")
     if lim.empty:
         return []
     lines = [
@@ -509,17 +505,16 @@ def _drift_limits(t: pd.DataFrame) -> list[str]:
     ]
     rows = []
     for robot in dict.fromkeys(lim["robot"]):
-        mine = _rows(lim, robot=robot)
-        for name in dict.fromkeys((mine["model"] + "/" + mine["target"])[mine["model"] != ""]):
-            model, target = name.split("/") if "/" in name else (name, "")
-            at = _rows(mine, model=model, target=target)
+        mine = select(lim, robot=robot)
+        for model, target, name in _models(mine):
+            at = select(mine, model=model, target=target)
 
             def v(metric: str, digits: int = 2, sign: bool = False, _at: pd.DataFrame = at) -> str:
-                r = _get(_at, metric=metric)
-                return _num(r["value"], digits, sign) if r is not None else "-"
+                r = one(_at, metric=metric)
+                return number_text(r["value"], digits, sign) if r is not None else "-"
 
             rows.append(
-                [robot, name.rstrip("/"), v("position_mean_cm"), v("yaw_sd_deg"), v("yaw_lag1", sign=True),
+                [robot, name, v("position_mean_cm"), v("yaw_sd_deg"), v("yaw_lag1", sign=True),
                  v("stride_yaw_sd_deg"), v("stride_position_sd_cm")]
             )  # fmt: skip
     lines += _table(
@@ -528,7 +523,7 @@ def _drift_limits(t: pd.DataFrame) -> list[str]:
         rows,
     )  # fmt: skip
     for robot in dict.fromkeys(lim["robot"]):
-        lines += _limits_sentence(_rows(lim, robot=robot), robot)
+        lines += _limits_sentence(select(lim, robot=robot), robot)
     return lines
 
 
@@ -538,13 +533,13 @@ def _limits_sentence(lim: pd.DataFrame, robot: str) -> list[str]:
     explains more (the boosted trees' stride yaw against the hybrid's)."""
 
     def value(model: str, metric: str) -> float:
-        r = _get(lim, model=model, metric=metric, target="footprint" if "/" not in model else "")
+        r = one(lim, model=model, metric=metric, target="footprint" if "/" not in model else "")
         return float(r["value"]) if r is not None else math.nan
 
     kin_lag = value("kinematic", "yaw_lag1")
     kin_step, kin_stride = value("kinematic", "yaw_sd_deg"), value("kinematic", "stride_yaw_sd_deg")
     hyb_stride = value("hybrid", "stride_yaw_sd_deg")
-    trees = _get(lim, model="hybrid + boosted trees", metric="stride_yaw_sd_deg")
+    trees = one(lim, model="hybrid + boosted trees", metric="stride_yaw_sd_deg")
     out = []
     if np.isfinite(kin_lag):
         independent = kin_step * math.sqrt(2)  # the stride of independent steps
@@ -582,7 +577,7 @@ def _limits_sentence(lim: pd.DataFrame, robot: str) -> list[str]:
 def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
     """One section of the report, in reading order (long on purpose: its tables and its
     sentences, each made from the rows it reads)."""
-    plan = _rows(t, section="planning")
+    plan = select(t, section="planning")
     if plan.empty:
         return []
     low, high = TARGET_DISTANCE
@@ -591,39 +586,36 @@ def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
     rows, tighter, pairs = [], [], []
     for (robot, mode), mine in plan.groupby(["robot", "mode"], sort=False):
         for method in [m for m in METHODS if (mine["model"] == m).any()]:
-            at = _rows(mine, model=method)
+            at = select(mine, model=method)
 
             def v(
                 metric: str, digits: int = 2, detail: str = "", _at: pd.DataFrame = at
             ) -> pd.Series:
-                return _get(_at, metric=metric, detail=detail)
+                return one(_at, metric=metric, detail=detail)
 
             rows.append(
-                [robot, mode, method, _ci(v("hit_share"), 0, 100), f"{v('falls')['value']:.0f}",
-                 _num(100 * v("hit_share_standing")["value"], 0),
-                 f"{_num(v('position_mean_cm')['value'])} / {_num(v('position_p95_cm')['value'])}",
-                 f"{_num(v('yaw_mean_deg')['value'])} / {_num(v('yaw_p95_deg')['value'])}",
-                 _num(v("steps_median")["value"], 0)]
+                [robot, mode, method, interval_text(v("hit_share"), 0, 100), f"{v('falls')['value']:.0f}",
+                 number_text(100 * v("hit_share_standing")["value"], 0),
+                 f"{number_text(v('position_mean_cm')['value'])} / {number_text(v('position_p95_cm')['value'])}",
+                 f"{number_text(v('yaw_mean_deg')['value'])} / {number_text(v('yaw_p95_deg')['value'])}",
+                 number_text(v("steps_median")["value"], 0)]
             )  # fmt: skip
             tighter.append(
                 [robot, mode, method]
                 + [
-                    _num(100 * v("hit_share", detail=f"within {cm:g} cm")["value"], 0)
+                    number_text(100 * v("hit_share", detail=f"within {cm:g} cm")["value"], 0)
                     for cm in TIGHTER_CM
                 ]
             )
         for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
-            pairs.append([robot, mode, r.model, _ci(pd.Series(r._asdict()), 0, 100, sign=True),
+            pairs.append([robot, mode, r.model, interval_text(pd.Series(r._asdict()), 0, 100, sign=True),
                           _verdict(pd.Series(r._asdict()), lower_is_better=False)])  # fmt: skip
-    walked = {(r, m) for r, m in plan[["robot", "mode"]].itertuples(index=False)}
-    missing = [
-        f"{robot} {mode}: {', '.join(m for m in METHODS if not ((plan['robot'] == robot) & (plan['mode'] == mode) & (plan['model'] == m)).any())}"
-        for robot, mode in sorted(walked)
-        if not all(
-            ((plan["robot"] == robot) & (plan["mode"] == mode) & (plan["model"] == m)).any()
-            for m in METHODS
-        )
-    ]
+    walked = set(plan[["robot", "mode", "model"]].itertuples(index=False, name=None))
+    missing = []
+    for robot, mode in sorted({(r, m) for r, m, _ in walked}):
+        left = [m for m in METHODS if (robot, mode, m) not in walked]
+        if left:
+            missing.append(f"{robot} {mode}: {', '.join(left)}")
     limit = f" (|g|_1 up to {fb['command_limit']:g} with feedback)" if fb else ""
     lines = [
         "",
@@ -672,46 +664,44 @@ def _feedback(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
     """One section of the report, in reading order (long on purpose: its tables and its
     sentences, each made from the rows it reads)."""
     fb = about.get("feedback")
-    modes = _rows(t, section="modes")
+    modes = select(t, section="modes")
     if fb is None or modes.empty:
         return []
     gains = ", ".join(
         f"{k.removeprefix('feedback_')} {v:g}" for k, v in sorted(fb["gains"].items())
     )
-    walked = _rows(t, section="walked", group=DESIGNED)
+    walked = select(t, section="walked", group=DESIGNED)
     falls = [
-        [robot, mode] + [_num(_get(walked, robot=robot, mode=mode, metric=m)["value"], 0)
+        [robot, mode] + [number_text(one(walked, robot=robot, mode=mode, metric=m)["value"], 0)
                          for m in ("falls", "stumbles", "steps")]
         for robot in dict.fromkeys(walked["robot"]) for mode in MODES
-        if _get(walked, robot=robot, mode=mode, metric="falls") is not None
+        if one(walked, robot=robot, mode=mode, metric="falls") is not None
     ]  # fmt: skip
     rows, pairs = [], []
     for robot in dict.fromkeys(modes["robot"]):
-        mine = _rows(modes, robot=robot)
-        names = [n for n in dict.fromkeys(mine["model"] + "/" + mine["target"]) if " vs " not in n]
-        for name in names:
-            model, target = name.split("/")
-            at = _rows(mine, model=model, target=target)
+        mine = select(modes, robot=robot)
+        for model, target, name in _models(mine):
+            at = select(mine, model=model, target=target)
             cells = [
-                _ci(_get(at, mode=mode, detail=detail, metric="position_mean_cm"))
+                interval_text(one(at, mode=mode, detail=detail, metric="position_mean_cm"))
                 for detail in ("per step", "5 s")
                 for mode in MODES
             ]
             rows.append([robot, name, *cells])
         for r in mine[mine["metric"] == "position_difference_cm"].itertuples():
             s = pd.Series(r._asdict())
-            pairs.append([robot, r.mode, r.model, _ci(s, sign=True), _verdict(s)])
-    inputs = _rows(t, section="inputs")
+            pairs.append([robot, r.mode, r.model, interval_text(s, sign=True), _verdict(s)])
+    inputs = select(t, section="inputs")
     input_rows = []
     for (robot, target), mine in inputs.groupby(["robot", "target"], sort=False):
-        alone = _rows(mine, model="hybrid + one input", metric="position_mean_cm").sort_values(
+        alone = select(mine, model="hybrid + one input", metric="position_mean_cm").sort_values(
             "value"
         )
         best = "; ".join(
             f"{r.detail} {r.value:.2f} cm ("
             + ", ".join(
-                _num(
-                    _get(mine, model="hybrid", detail=r.detail, metric=f"pearson_r_{a}")["value"],
+                number_text(
+                    one(mine, model="hybrid", detail=r.detail, metric=f"pearson_r_{a}")["value"],
                     2,
                     True,
                 )
@@ -721,8 +711,8 @@ def _feedback(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
             for r in alone.head(3).itertuples()
         )
         input_rows.append(
-            [robot, target, _ci(_get(mine, model="hybrid", detail="", metric="position_mean_cm")),
-             _ci(_get(mine, model="hybrid + every input", metric="position_mean_cm")), best]
+            [robot, target, interval_text(one(mine, model="hybrid", detail="", metric="position_mean_cm")),
+             interval_text(one(mine, model="hybrid + every input", metric="position_mean_cm")), best]
         )  # fmt: skip
     return [
         "",
@@ -766,15 +756,15 @@ def _feedback(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
 
 
 def _detection(t: pd.DataFrame) -> list[str]:
-    det = _rows(t, section="detection")
+    det = select(t, section="detection")
     rows = []
     for (session, _mode), mine in det.groupby(["detail", "mode"], sort=False):
         for model, label in (("paper", "paper (τ = 1 s)"), ("stepcast", "stepcast (τ = 0.01 s)")):
-            at = _rows(mine, model=model)
+            at = select(mine, model=model)
 
             def v(metric: str, digits: int = 3, _at: pd.DataFrame = at) -> str:
-                r = _get(_at, metric=metric)
-                return _num(r["value"], digits) if r is not None else "-"
+                r = one(_at, metric=metric)
+                return number_text(r["value"], digits) if r is not None else "-"
 
             rows.append(
                 [session, label, v("detected", 0), v("precision"), v("recall"), v("recall_observable"),

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from stepcast.errors import StepcastError
+from stepcast.intervals import correlation_interval
 
 TABLES_FORMAT = "stepcast-metrics/2"
 KEYS = ("section", "group", "robot", "mode", "model", "target", "folds", "detail", "metric")
@@ -104,8 +105,6 @@ def _experiments(m: dict, group: str) -> Iterator[dict]:
                 model="lines", target=axis, folds="in-sample",
             )  # fmt: skip
     for folds, key in (("in-sample", "correlations"), ("blocks", "correlations_held_out")):
-        from stepcast.intervals import correlation_interval
-
         for axis, row in (m.get(key) or {}).items():
             for angle, r in row.items():
                 yield _row(
@@ -276,6 +275,24 @@ def tidy(metrics: dict) -> pd.DataFrame:
     return table
 
 
+def select(t: pd.DataFrame, **keys: str) -> pd.DataFrame:
+    """The rows of a results table whose columns hold ``keys``."""
+    mask = np.ones(len(t), dtype=bool)
+    for k, v in keys.items():
+        mask &= t[k].to_numpy() == v
+    return t[mask]
+
+
+def one(t: pd.DataFrame, **keys: str) -> dict | None:
+    """The one row of ``t`` with ``keys``, as a dict (None where there is none or several);
+    read from the columns, since a pandas row selection costs milliseconds."""
+    mask = np.ones(len(t), dtype=bool)
+    for k, v in keys.items():
+        mask &= t[k].to_numpy() == v
+    at = np.flatnonzero(mask)
+    return {c: t[c].to_numpy()[at[0]] for c in t.columns} if len(at) == 1 else None
+
+
 def about_run(metrics: dict) -> dict[str, object]:
     """What the report says of the run besides the table: its configuration, the package, the
     feedback gains, the robots of each group."""
@@ -349,6 +366,8 @@ __all__ = [
     "about_run",
     "drift_table",
     "metrics_document",
+    "one",
     "read_results",
+    "select",
     "tidy",
 ]
