@@ -12,19 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
+from test_safety import run  # the CLI through main, usage errors included
 
 from stepcast.atomic import MARKER, claim_output, holding_claims, write_json, written_by_stepcast
 from stepcast.cli import main
 from stepcast.errors import OutputError
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:  # argparse's usage errors
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def one_line_error(code: int, err: str, said: str) -> bool:

@@ -23,6 +23,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from stepcast.errors import StepcastError
+from stepcast.interrupts import alive
 
 #: environment of the local workers: one thread each for BLAS and OpenMP (the work is spread over
 #: processes; on these small problems a thread pool cost 2.6 x the time of one thread)
@@ -52,16 +53,6 @@ def max_local_workers() -> tuple[int, str]:
     return most, f"{cores} cores and {memory:.1f} GiB of memory"
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _remove_dead_scratch() -> None:
     """Remove the scratch folders of local clusters whose stepcast run is gone (a SIGKILL)."""
     import re
@@ -73,7 +64,7 @@ def _remove_dead_scratch() -> None:
         return
     for entry in entries:
         match = pattern.match(entry.name)
-        if match and entry.is_dir(follow_symlinks=False) and not _alive(int(match.group(1))):
+        if match and entry.is_dir(follow_symlinks=False) and not alive(int(match.group(1))):
             shutil.rmtree(entry.path, ignore_errors=True)
 
 

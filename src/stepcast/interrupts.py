@@ -10,10 +10,14 @@ Two small pieces on top of that, each with the test that shows what goes wrong w
   ``__getattr__`` raises there: scikit-learn's gradient boosting), and the job runs on; the first
   interrupt is sent again every ``RESEND_EVERY`` until the run ends, and ignored while the job is
   already stopping for it (``tests/test_interrupts.py``).
+
+``alive`` tells whether the run of a pid is still there, however it ended (the left-overs of a
+run that is gone are removed: ``atomic.remove_left_overs``, the engine's scratch folders).
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -109,3 +113,14 @@ def handled() -> Iterator[list[int]]:
         _run.end()
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (another user's counts: it may not be signalled)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

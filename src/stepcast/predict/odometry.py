@@ -132,16 +132,17 @@ def drift(
         }
         for name, by_horizon in errors.items()
     }
-    for name, by_horizon in errors.items():  # every model saw the same windows: paired
-        for h, v in by_horizon.items():
-            if KINEMATIC in errors and name != KINEMATIC and v:
-                base = errors[KINEMATIC][h]
-                blocks = pd.factorize(np.array([e[3] for e in v]))[0]
-                for i, quantity in ((0, "position"), (1, "yaw")):
-                    a, b = np.array([e[i] for e in v]), np.array([e[i] for e in base])
-                    out[name][f"{h:g}"][f"{quantity}_ratio_to_kinematic"] = list(
-                        ratio_interval(a, b, blocks)
-                    )
+    for h in horizons if KINEMATIC in errors else ():  # every model saw the same windows: paired
+        base = np.array([e[:2] for e in errors[KINEMATIC][h]]).reshape(-1, 2)
+        blocks = pd.factorize(np.array([e[3] for e in errors[KINEMATIC][h]], dtype=object))[0]
+        for name, by_horizon in errors.items():
+            if name == KINEMATIC or not by_horizon[h]:
+                continue
+            mine = np.array([e[:2] for e in by_horizon[h]])
+            for i, quantity in ((0, "position"), (1, "yaw")):
+                out[name][f"{h:g}"][f"{quantity}_ratio_to_kinematic"] = list(
+                    ratio_interval(mine[:, i], base[:, i], blocks)
+                )
     return out
 
 

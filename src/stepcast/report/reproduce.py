@@ -134,10 +134,11 @@ def _extract_one(directory: str) -> tuple[pd.DataFrame, dict[str, object]]:
     from stepcast.mocap.steps import StepDetector
     from stepcast.sim.session import detection_report, read_metadata, session_steps
 
-    found = detection_report(Path(directory))
+    steps = session_steps(Path(directory))
+    found = detection_report(Path(directory), steps=steps)
     paper = detection_report(Path(directory), StepDetector(**PAPER_DETECTOR))
     robot = read_metadata(Path(directory))["robot"]["name"]
-    return session_steps(Path(directory)), {**found, "robot": robot, "paper_weighting": paper}
+    return steps, {**found, "robot": robot, "paper_weighting": paper}
 
 
 def extract_sessions(directories: list[Path], engine: Engine | None = None) -> Extracted:

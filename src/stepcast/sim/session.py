@@ -381,8 +381,11 @@ def attach_truth(steps: pd.DataFrame, truth: pd.DataFrame, tolerance: float = 0.
     return out
 
 
-def detection_report(directory: Path, detector: StepDetector | None = None) -> dict[str, float]:
-    """Step detection and footsteps of a session measured against its ground truth.
+def detection_report(
+    directory: Path, detector: StepDetector | None = None, steps: pd.DataFrame | None = None
+) -> dict[str, float]:
+    """Step detection and footsteps of a session measured against its ground truth; ``steps``:
+    its ``session_steps`` with ``detector``, where the caller has them already.
 
     Recall is given twice: over every valid true touch-down, and over those the capture could
     see (hip and both feet tracked from ``lookback`` before to 5 frames after the touch-down; long
@@ -391,7 +394,7 @@ def detection_report(directory: Path, detector: StepDetector | None = None) -> d
     """
     detector = detector or StepDetector()
     directory = Path(directory)
-    steps = session_steps(directory, detector)
+    steps = session_steps(directory, detector) if steps is None else steps
     truth = read_table(directory / TRUTH, "the session's ground truth")
     recording = read_c3d(directory / C3D)
     traj = trajectories(recording, GroupMap.stepcast().resolve(recording), detector)
