@@ -28,7 +28,8 @@ def _peak_mb(argv: list[str]) -> float:
 
 @benchmark("peak_memory", slow=True)
 def peak_memory(quick: bool) -> list[Row]:
-    """``walk`` of 5 against 60 minutes, ``render --session`` of 10 against 60 seconds."""
+    """``walk`` of 5 against 60 minutes; ``steps`` and ``odometry`` (a footprint model fitted on
+    the short session) of those two sessions; ``render --session`` of 10 against 60 seconds."""
     walks, renders = ((0.5, 2.0), (2.0, 6.0)) if quick else ((5.0, 60.0), (10.0, 60.0))
     rows = []
     with tempfile.TemporaryDirectory() as folder:
@@ -43,7 +44,26 @@ def peak_memory(quick: bool) -> list[Row]:
                 {"short_mb": peaks[0], "long_mb": peaks[1]},
             )
         )
-        session = tmp / f"w{walks[1]:g}"
+        sessions = [str(tmp / f"w{m:g}") for m in walks]
+        model = str(tmp / "footprint.json")
+        _peak_mb(["steps", sessions[0], "--out", str(tmp / "short.parquet")])
+        _peak_mb(["fit", str(tmp / "short.parquet"), "--target", "footprint", "--out", model])
+        for name, options, out in (
+            ("steps", [], "steps{}.parquet"),
+            ("odometry", ["--model", model], "odometry{}"),
+        ):
+            peaks = [
+                _peak_mb([name, sessions[i], *options, "--out", str(tmp / out.format(i))])
+                for i in range(2)
+            ]
+            rows.append(
+                Row(
+                    f"peak memory of `{name}` on a session, {walks[0]:g} vs {walks[1]:g} min",
+                    f"{peaks[0]:.0f} vs {peaks[1]:.0f} MB (ratio {peaks[1] / peaks[0]:.2f})",
+                    {"short_mb": peaks[0], "long_mb": peaks[1]},
+                )
+            )
+        session = sessions[1]
         peaks = [
             _peak_mb(
                 [

@@ -15,7 +15,7 @@ from harness import Row, benchmark, median_seconds
 from stepcast.gait.control import GaitConfig
 from stepcast.mocap.c3d import read_c3d
 from stepcast.mocap.groups import GroupMap
-from stepcast.mocap.steps import extract_steps
+from stepcast.mocap.steps import extract_steps, pair_with_gait_log
 from stepcast.sim.commands import random_commands
 from stepcast.sim.mjcf import ModelIndex, load_model
 from stepcast.sim.robots import load_robot
@@ -83,7 +83,7 @@ def steps_throughput(quick: bool) -> list[Row]:
             recording = read_c3d(out / C3D)
             reads.append(time.perf_counter() - start)
             groups = GroupMap.stepcast().resolve(recording)
-            extract_steps(recording, groups, None, gait_log, GaitConfig())
+            pair_with_gait_log(extract_steps(recording, groups), gait_log, GaitConfig())
             totals.append(time.perf_counter() - start)
     total, read = statistics.median(totals), statistics.median(reads)
     return [

@@ -1,15 +1,11 @@
 """Reading C3D files, and every kind of bad input a user can bring."""
 
-import os
-import signal
-
 import numpy as np
 import pandas as pd
 import pytest
 
 from stepcast.cli import main
 from stepcast.errors import RecordingError
-from stepcast.mocap import c3d as recording_module
 from stepcast.mocap.c3d import read_c3d, write_c3d
 from stepcast.mocap.groups import GroupMap
 from stepcast.mocap.steps import extract_steps, pair_with_gait_log
@@ -148,51 +144,6 @@ def test_cli_bad_c3d_exits_2_with_one_line_and_no_output(tmp_path, capsys, rng):
     assert not out.exists()
 
 
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
-@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
-def test_the_c3d_parser_dies_with_a_parent_that_is_killed(good_c3d, tmp_path):
-    """A pool worker killed while its parser child runs must not leave the child behind (it
-    blocked for ever on the pipe and held the worker's stderr open)."""
-    import multiprocessing
-    import time
-
-    pid_file = tmp_path / "parser.pid"
-
-    def slow_parse(path):  # the parser child's work: tell its pid, then take a minute
-        pid_file.write_text(str(os.getpid()))
-        time.sleep(60)
-
-    def worker():  # a process that reads the file, as a pool's worker does
-        recording_module._parse = slow_parse  # the parser child forked from here inherits it
-        read_c3d(good_c3d)
-
-    parent = multiprocessing.get_context("fork").Process(target=worker)
-    parent.start()
-    deadline = time.monotonic() + 10
-    while not pid_file.exists() or not pid_file.read_text():
-        assert time.monotonic() < deadline, "the parser child did not start"
-        time.sleep(0.02)
-    child = int(pid_file.read_text())
-    assert _alive(child)
-    os.kill(parent.pid, signal.SIGKILL)
-    parent.join()
-    deadline = time.monotonic() + 5  # the kernel kills it at once; 5 s for a loaded machine
-    while _alive(child) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    alive = _alive(child)
-    if alive:
-        os.kill(child, signal.SIGKILL)
-    assert not alive, "the parser child outlived its killed parent"
-
-
 def test_a_session_c3d_opens_in_another_reader_the_same(ariane_session):
     """Issue 27: every parameter with the type the C3D format gives it, so that a reader other
     than ezc3d (the ``c3d`` package, which reads TRIAL:ACTUAL_*_FIELD as 16-bit words) gets
@@ -221,3 +172,65 @@ def test_a_session_c3d_opens_in_another_reader_the_same(ariane_session):
     values = np.where(frames[..., 3:4] < 0, np.nan, frames[..., :3]) / 1000.0  # mm -> m
     np.testing.assert_array_equal(np.isnan(values), np.isnan(ours.points))
     np.testing.assert_allclose(values, ours.points, atol=1e-9, equal_nan=True)  # float32 both
+
+
+def _ezc3d_points(path) -> np.ndarray:
+    """Every frame as ezc3d reads it, (n_frames, n_points, 3) in the file's units."""
+    import ezc3d
+
+    return np.transpose(np.asarray(ezc3d.c3d(str(path))["data"]["points"])[:3], (2, 1, 0))
+
+
+def _integer_c3d(path, rng) -> None:
+    """A C3D file of 16-bit integer words (scale 0.1 mm), written by the ``c3d`` package, with a
+    missing sample (a negative residual word)."""
+    import warnings
+
+    import c3d
+
+    writer = c3d.Writer(point_rate=100.0, point_scale=0.1, point_units="mm  ")
+    frames = []
+    for i in range(40):
+        points = np.zeros((3, 5))
+        points[:, :3] = rng.uniform(-3000.0, 3000.0, (3, 3))
+        points[:, 3] = 1.0 if i != 7 else -1.0
+        frames.append((points, np.zeros((0, 0))))
+    writer.add_frames(frames)
+    writer.set_point_labels(["A", "B", "C"])
+    with open(path, "wb") as f, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no analog data"
+        writer.write(f)
+
+
+def test_frames_are_read_as_ezc3d_reads_them_whole_or_in_pieces(
+    human_c3d, ariane_session, tmp_path, rng
+):
+    """Issue 27: ezc3d reads the parameters, stepcast the frames (in pieces, for flat memory):
+    the same samples as ezc3d's, in float files (a Vicon file with analog data, a stepcast
+    session) and in integer ones (the ``c3d`` package's)."""
+    from stepcast.mocap.c3d import UNITS, open_c3d
+
+    _integer_c3d(tmp_path / "integer.c3d", rng)
+    for path in (human_c3d, ariane_session / "session.c3d", tmp_path / "integer.c3d"):
+        whole = read_c3d(path)
+        theirs = _ezc3d_points(path) * UNITS[whole.units.lower()]
+        np.testing.assert_array_equal(np.isnan(whole.points), np.isnan(theirs))
+        np.testing.assert_allclose(whole.points, theirs, rtol=1e-12, atol=0, equal_nan=True)
+        opened = open_c3d(path)
+        piece = opened.frames(5, 17)
+        assert piece.first_frame == whole.first_frame + 5
+        np.testing.assert_array_equal(piece.points, whole.points[5:17])
+    assert np.isnan(whole.points[7, 1]).all() and np.isfinite(whole.points[6]).all()
+
+
+def test_dec_floats_convert_as_the_c3d_package_converts_them(rng):
+    """DEC (VAX) files' floats: stepcast's conversion against the ``c3d`` package's."""
+    from c3d.c3d import DEC_to_IEEE
+
+    from stepcast.mocap.c3d import _dec_floats
+
+    values = rng.uniform(-1e4, 1e4, 200).astype("<f4")
+    ieee = (values * np.float32(4.0)).view("<u4")
+    words = (ieee << 16) | (ieee >> 16)  # DEC: four times the value, 16-bit halves swapped
+    np.testing.assert_array_equal(_dec_floats(words), values)
+    assert [DEC_to_IEEE(int(w)) for w in words] == values.tolist()

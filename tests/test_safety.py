@@ -233,13 +233,20 @@ def _peak(work) -> int:
         tracemalloc.stop()
 
 
-def test_session_memory_does_not_grow_with_its_length(tmp_path):
+def test_session_memory_does_not_grow_with_its_length(tmp_path, monkeypatch):
+    """Walking a session, and reading its steps back (issue 27: 3.17 GB at 60 minutes)."""
+    from stepcast.mocap import steps
     from stepcast.robot.individuals import ariane
-    from stepcast.sim.session import walk_session
+    from stepcast.sim.session import session_steps, walk_session
 
     short = _peak(lambda: walk_session(ariane(), 1.0, 1, tmp_path / "a"))
     long = _peak(lambda: walk_session(ariane(), 3.0, 1, tmp_path / "b"))
     # main held the whole session: 3 minutes took about 3 times the memory of one
+    assert long < 1.2 * short
+    monkeypatch.setattr(steps, "CHUNK_FRAMES", 2_000)  # 20 s: 3 and 9 pieces
+    short = _peak(lambda: session_steps(tmp_path / "a"))
+    long = _peak(lambda: session_steps(tmp_path / "b"))
+    # 3813a3e held the whole recording, several times over: 2.9 times the memory of one minute
     assert long < 1.2 * short
 
 

@@ -6,10 +6,10 @@ import numpy as np
 import pandas as pd
 
 from stepcast.cli import main
-from stepcast.gait.cpg import LEFT, RIGHT
-from stepcast.mocap.c3d import Recording, read_c3d
+from stepcast.gait.cpg import LEFT, LEGS, RIGHT
+from stepcast.mocap.c3d import Recording, open_c3d, read_c3d
 from stepcast.mocap.groups import GroupMap
-from stepcast.mocap.steps import StepDetector, detect_steps, extract_steps, trajectories
+from stepcast.mocap.steps import StepDetector, extract_steps, scan, trajectories
 from stepcast.sim.session import detection_report, session_steps
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,10 +49,15 @@ def synthetic_walk(n_steps: int = 12, rate: float = 100.0, period: int = 30):
     return rec, landings
 
 
+def detected(rec: Recording, chunk: int = 10_000) -> tuple[np.ndarray, np.ndarray]:
+    """Data index and leg (``cpg.LEFT`` / ``RIGHT``) of every step found in ``rec``."""
+    steps = scan(rec, GroupMap.stepcast().resolve(rec), StepDetector(), chunk).steps
+    return steps["frame"].to_numpy(), np.array([LEGS.index(leg) for leg in steps["leg"]])
+
+
 def test_detects_every_known_landing_at_its_frame():
     rec, landings = synthetic_walk()
-    traj = trajectories(rec, GroupMap.stepcast().resolve(rec), StepDetector())
-    frames, legs = detect_steps(traj, rec.rate, StepDetector())
+    frames, legs = detected(rec)
     assert list(legs) == [leg for _, leg in landings]
     # within half the 5-frame smoothing window: a landing followed by standing still ends up to
     # two frames late, since the window still holds the landing motion until then
@@ -85,11 +90,7 @@ def test_no_step_across_invalid_frames():
     land, _ = landings[4]
     points[land - 20 : land + 5, 7] = np.nan  # 25 frames: longer than the 10 frames filled
     broken = Recording(rec.labels, rec.rate, rec.first_frame, points, rec.units, source="synthetic")
-    frames, _ = detect_steps(
-        trajectories(broken, GroupMap.stepcast().resolve(broken), StepDetector()),
-        100.0,
-        StepDetector(),
-    )
+    frames, _ = detected(broken)
     assert not np.any(np.abs(frames - land) <= 3)
     assert len(frames) == len(landings) - 1
 
@@ -134,3 +135,20 @@ def test_real_recording_heading_and_foot_strikes(human_c3d):
     ]
     assert np.mean(hits) >= 0.8
     assert (steps["q_sagittal"] > 0.3).all()  # a person's step is half a metre forward
+
+
+def test_a_recording_read_in_pieces_gives_the_bits_it_gives_read_whole(ariane_session):
+    """Issue 27: ``steps`` reads a capture in pieces, so that memory does not grow with its
+    length; at any piece size the steps, scores and checks are those of the whole recording."""
+    path = ariane_session / "session.c3d"
+    whole = read_c3d(path)
+    groups = GroupMap.stepcast().resolve(whole)
+    reference = scan(whole, groups, StepDetector(), chunk=whole.n_frames)
+    assert len(reference.steps) > 100 and reference.implausible_samples >= 0
+    for chunk in (61, 997):
+        pieces = scan(open_c3d(path), groups, StepDetector(), chunk)
+        pd.testing.assert_frame_equal(pieces.steps, reference.steps, check_exact=True)
+        np.testing.assert_array_equal(pieces.score, reference.score)
+        assert (pieces.reach, pieces.implausible_samples) == (
+            reference.reach, reference.implausible_samples
+        )  # fmt: skip

@@ -1,19 +1,23 @@
 """C3D files: reading any recording into plain arrays (DESIGN 5.2 step 1), and writing one.
 
-ezc3d is C++, so a malformed file must not be able to take the caller's process down: the header is
-checked here first (magic byte, block pointers, processor type, the data section fits the file),
-and only then does ezc3d parse it, in this process: no file of ``tests/test_fuzz.py`` that passes
-these checks takes ezc3d down.
+ezc3d parses the header and the parameters; the frames are read here, in pieces where the caller
+wants (``C3dFile.frames``): ezc3d cannot skip them, and would hold 65535 frames at once. ezc3d is
+C++, so a malformed file must not be able to take the caller's process down: the header is checked
+here first (magic byte, block pointers, processor type, the data section fits the file), and only
+then does ezc3d parse it, in this process: no file of ``tests/test_fuzz.py`` that passes these
+checks takes ezc3d down.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import struct
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,8 +40,19 @@ class Event:
     time: float  # seconds from the start of the capture [s]
 
 
+class _Frames:
+    """What a recording and an opened C3D file share: frame numbers against time."""
+
+    rate: float
+    first_frame: int
+
+    def frame_of(self, time: float) -> int:
+        """Data index of the frame nearest ``time`` [s]."""
+        return round(time * self.rate) + 1 - self.first_frame
+
+
 @dataclass(frozen=True)
-class Recording:
+class Recording(_Frames):
     """Marker trajectories of one capture, in SI units.
 
     ``points`` has shape (n_frames, n_labels, 3) in [m]; missing samples are NaN. Data index i is
@@ -61,12 +76,26 @@ class Recording:
     def time(self) -> NDArray[np.float64]:
         return (self.first_frame - 1 + np.arange(self.n_frames)) / self.rate
 
-    def frame_of(self, time: float) -> int:
-        """Data index of the frame nearest ``time`` [s]."""
-        return round(time * self.rate) + 1 - self.first_frame
+    def frames(self, start: int = 0, stop: int | None = None) -> Recording:
+        """Data indices ``start`` to ``stop`` (exclusive), like ``C3dFile.frames``."""
+        start, stop, _ = slice(start, stop).indices(self.n_frames)
+        return dataclasses.replace(
+            self, first_frame=self.first_frame + start, points=self.points[start:stop]
+        )
 
 
-def _check_header(path: Path) -> None:
+class _Header(NamedTuple):
+    raw: bytes  # the 512-byte header block
+    processor: int  # 84 Intel, 85 DEC, 86 MIPS
+    n_points: int
+    n_analog: int  # analog words per frame
+    first: int  # 1-based frame numbers
+    last: int
+    scale: float  # negative: float data
+    data_start: int  # 512-byte block of the first frame, 1-based
+
+
+def _check_header(path: Path) -> _Header:
     """Reject files whose C3D header cannot be right, before any C++ sees them."""
     try:
         size = path.stat().st_size
@@ -99,7 +128,10 @@ def _check_header(path: Path) -> None:
     endian = ">" if processor == 86 else "<"
     _check_parameters(path, section, n_blocks, endian)
     (n_points, n_analog, first, last, _gap) = struct.unpack(endian + "5H", header[2:12])
-    (scale,) = struct.unpack(endian + "f", header[12:16]) if processor != 85 else (-1.0,)
+    if processor == 85:
+        scale = float(_dec_floats(np.frombuffer(header[12:16], dtype="<u4"))[0])
+    else:
+        (scale,) = struct.unpack(endian + "f", header[12:16])
     (data_start,) = struct.unpack(endian + "H", header[16:18])
     if data_start < 2 or (data_start - 1) * 512 > size:
         raise RecordingError(
@@ -114,6 +146,7 @@ def _check_header(path: Path) -> None:
                 f"{path}: truncated C3D file: {size} bytes, but its header announces {frames} frames "
                 f"needing {expected}"
             )
+    return _Header(header, processor, n_points, n_analog, first, last, scale, data_start)
 
 
 def _check_parameters(path: Path, section: bytes, n_blocks: int, endian: str) -> None:
@@ -167,12 +200,97 @@ def _text(values: object) -> list[str]:
     return [str(v).strip() for v in np.atleast_1d(np.asarray(values, dtype=object)).ravel()]
 
 
-def _parse(path: str) -> dict[str, object]:
-    """ezc3d -> plain Python and numpy."""
+#: Frames read at once by ``C3dFile.frames`` callers that walk a whole file (about 16 MB of
+#: doubles for stepcast's 13 markers).
+CHUNK_FRAMES = 50_000
+
+
+def _dec_floats(words: NDArray[np.uint32]) -> NDArray[np.float32]:
+    """DEC (VAX F) floats, read as little-endian 32-bit words, as IEEE floats: the 16-bit halves
+    swapped and the exponent's bias 2 larger (the ``c3d`` package's ``DEC_to_IEEE``)."""
+    return ((words << 16) | (words >> 16)).view("<f4") / np.float32(4.0)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where a C3D file's frames lie and how their words read (C3D spec, data section)."""
+
+    offset: int  # byte of the first frame
+    dtype: str  # one word: "<f4", ">f4", "<i2", ">i2", or "dec" (DEC floats)
+    scale: float  # coordinates per stored unit: 1 for floats, POINT:SCALE for integers
+    words: int  # words per frame: 4 per point (x, y, z, residual), then the analog samples
+    n_points: int
+
+    @property
+    def word_bytes(self) -> int:
+        return 2 if self.dtype.endswith("i2") else 4
+
+
+@dataclass(frozen=True)
+class C3dFile(_Frames):
+    """A C3D file opened for reading: its metadata, and its frames read on demand in pieces
+    (``frames``), so that an hour of capture never has to be in memory at once."""
+
+    labels: tuple[str, ...]
+    rate: float  # [Hz]
+    first_frame: int  # 1-based
+    n_frames: int
+    units: str
+    events: tuple[Event, ...]
+    computed: frozenset[str]
+    source: str
+    layout: _Layout
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Recording:
+        """Data indices ``start`` to ``stop`` (exclusive) as a ``Recording`` in [m]."""
+        stop = self.n_frames if stop is None else min(stop, self.n_frames)
+        start = max(0, min(start, stop))
+        layout, n = self.layout, stop - start
+        raw = np.fromfile(
+            self.source,
+            dtype="<u4" if layout.dtype == "dec" else layout.dtype,
+            count=n * layout.words,
+            offset=layout.offset + start * layout.words * layout.word_bytes,
+        )
+        if raw.size < n * layout.words:
+            raise RecordingError(f"{self.source}: the data section ends before frame {stop}")
+        if layout.dtype == "dec":
+            raw = _dec_floats(raw)
+        block = raw.reshape(n, layout.words)[:, : 4 * layout.n_points].reshape(n, -1, 4)
+        xyz = block[..., :3].astype(np.float64) * (layout.scale * UNITS[self.units.lower()])
+        xyz[block[..., 3] < 0] = np.nan  # a negative residual word marks a missing sample
+        return Recording(
+            self.labels,
+            self.rate,
+            self.first_frame + start,
+            xyz,
+            self.units,
+            self.events,
+            self.computed,
+            self.source,
+        )
+
+
+def _parameters(path: Path, header: bytes, data_start: int, frame_bytes: int) -> dict:
+    """ezc3d's header and parameters of ``path``, parsed from a copy that holds its first frame
+    only: ezc3d cannot skip the data, and would hold up to 65535 frames of it."""
     import ezc3d
 
-    c3d = ezc3d.c3d(path, extract_forceplat_data=False)
-    parameters = c3d["parameters"]
+    with path.open("rb") as f:
+        head = bytearray(f.read((data_start - 1) * 512))
+        data = f.read(2 * frame_bytes)
+    struct.pack_into("<2s", head, 8, header[6:8])  # last frame = first frame
+    data += b"\0" * (-len(data) % 512 + 512)
+    with tempfile.TemporaryDirectory(prefix="stepcast-c3d-") as folder:
+        copy = Path(folder) / "head.c3d"
+        copy.write_bytes(bytes(head) + data)
+        c3d = ezc3d.c3d(str(copy), extract_forceplat_data=False)
+        return {"header": c3d["header"], "parameters": c3d["parameters"]}
+
+
+def _metadata(parsed: dict) -> dict[str, object]:
+    """ezc3d -> plain Python."""
+    parameters = parsed["parameters"]
     point = parameters.get("POINT", {})
     labels = _text(point["LABELS"]["value"]) if "LABELS" in point else []
     units = (
@@ -202,18 +320,13 @@ def _parse(path: str) -> dict[str, object]:
             )
             for i, t in enumerate(seconds.tolist())
         ]
-    points = np.asarray(c3d["data"]["points"][:3], dtype=np.float32)  # (3, n_labels, n_frames)
-    frames = _trial_frames(parameters)
-    if frames is not None and frames > points.shape[2] and labels:
-        points = _read_long_points(path, len(labels), frames)
     return {
         "labels": labels,
         "rate": float(np.atleast_1d(point["RATE"]["value"])[0]) if "RATE" in point else 0.0,
-        "first_frame": int(c3d["header"]["points"]["first_frame"]) + 1,
         "units": units,
-        "points": points,
         "computed": sorted(computed),
         "events": events,
+        "trial_frames": _trial_frames(parameters),
     }
 
 
@@ -234,47 +347,10 @@ def _trial_frames(parameters: dict) -> int | None:
     return last - first + 1 if last >= first else None
 
 
-def _read_long_points(path: str, n_points: int, frames: int) -> NDArray[np.float32]:
-    """Point data of a file longer than the 16-bit header can count (ezc3d stops at 65535).
-
-    Reads the float-format data section directly; a negative residual marks a missing sample.
-    """
-    with open(path, "rb") as f:
-        header = f.read(512)
-        f.seek((header[0] - 1) * 512 + 3)
-        processor = f.read(1)[0]
-    endian = ">" if processor == 86 else "<"
-    (n_analog,) = struct.unpack(endian + "H", header[4:6])
-    (scale,) = struct.unpack(endian + "f", header[12:16])
-    (data_start,) = struct.unpack(endian + "H", header[16:18])
-    if scale >= 0 or processor == 85:
-        raise ValueError("integer or DEC-format C3D files past frame 65535 are not supported")
-    words = 4 * n_points + n_analog
-    if (data_start - 1) * 512 + frames * words * 4 > os.path.getsize(path):
-        raise ValueError(f"TRIAL announces {frames} frames but the data section holds fewer")
-    data = np.fromfile(
-        path, dtype=endian + "f4", offset=(data_start - 1) * 512, count=frames * words
-    )
-    if data.size < frames * words:
-        raise ValueError(f"TRIAL announces {frames} frames but the data section holds fewer")
-    block = data.reshape(frames, words)[:, : 4 * n_points].reshape(frames, n_points, 4)
-    xyz = block[:, :, :3].copy()
-    xyz[block[:, :, 3] < 0] = np.nan
-    return np.ascontiguousarray(np.transpose(xyz, (2, 1, 0)))
-
-
-def _parse_checked(path: Path) -> dict[str, object]:
-    """``_parse``, its errors as ``RecordingError``."""
-    try:
-        return _parse(str(path))
-    except Exception as exc:  # ezc3d's own, or numpy's on what it returned: the file is bad
-        raise RecordingError(
-            f"{path}: not a readable C3D file ({type(exc).__name__}: {exc})"
-        ) from None
-
-
-def read_c3d(path: Path | str) -> Recording:
-    """Read a C3D file: labels, rate, first frame, units (converted to m), events.
+def open_c3d(path: Path | str) -> C3dFile:
+    """Open a C3D file: labels, rate, first frame, units (converted to m), events; its frames
+    are read by ``C3dFile.frames``. Past frame 65535, which the header's 16 bits cannot count,
+    TRIAL:ACTUAL_START/END_FIELD say how long the file is (as Vicon writes them).
 
     Raises:
         RecordingError: the file is missing, malformed, has no points, or unknown units.
@@ -282,30 +358,61 @@ def read_c3d(path: Path | str) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
-    _check_header(path)
-    raw = _parse_checked(path)
+    header = _check_header(path)
+    endian = ">" if header.processor == 86 else "<"
+    words = 4 * header.n_points + header.n_analog
+    if header.processor == 85 and header.scale < 0:
+        dtype = "dec"
+    else:
+        dtype = endian + ("f4" if header.scale < 0 else "i2")
+    layout = _Layout(
+        (header.data_start - 1) * 512,
+        dtype,
+        1.0 if header.scale < 0 else header.scale,
+        words,
+        header.n_points,
+    )
+    try:
+        raw = _metadata(_parameters(path, header.raw, header.data_start, words * 4))
+    except Exception as exc:  # ezc3d's own, or numpy's on what it returned: the file is bad
+        raise RecordingError(
+            f"{path}: not a readable C3D file ({type(exc).__name__}: {exc})"
+        ) from None
     labels: list[str] = raw["labels"]  # type: ignore[assignment]
-    points = raw["points"]
-    if not labels or points.shape[1] == 0 or points.shape[2] == 0:  # type: ignore[union-attr]
+    n_frames = max(0, header.last - header.first + 1)
+    trial = raw["trial_frames"]
+    if trial is not None and trial > n_frames:  # past frame 65535, which the header cannot count
+        n_frames = trial  # type: ignore[assignment]
+    if not labels or header.n_points == 0 or n_frames == 0:
         raise RecordingError(f"{path}: the file holds no 3D points")
+    needed = layout.offset + n_frames * words * layout.word_bytes
+    if path.stat().st_size < needed:
+        raise RecordingError(
+            f"{path}: truncated C3D file: {path.stat().st_size} bytes, but it announces "
+            f"{n_frames} frames needing {needed}"
+        )
     units = str(raw["units"])
     if units.lower() not in UNITS:
         raise RecordingError(f"{path}: unknown POINT:UNITS {units!r}; valid: {', '.join(UNITS)}")
     rate = float(raw["rate"])  # type: ignore[arg-type]
     if not (math.isfinite(rate) and rate > 0):
         raise RecordingError(f"{path}: POINT:RATE {rate!r} is not a positive frame rate")
-    scale = UNITS[units.lower()]
-    xyz = np.transpose(np.asarray(points, dtype=np.float64), (2, 1, 0)) * scale
-    return Recording(
+    return C3dFile(
         labels=tuple(labels),
         rate=rate,
-        first_frame=int(raw["first_frame"]),  # type: ignore[arg-type]
-        points=xyz,
+        first_frame=header.first,
+        n_frames=n_frames,
         units=units,
         events=tuple(Event(*e) for e in raw["events"]),  # type: ignore[union-attr]
         computed=frozenset(raw["computed"]),  # type: ignore[arg-type]
         source=str(path),
+        layout=layout,
     )
+
+
+def read_c3d(path: Path | str) -> Recording:
+    """A whole C3D file in memory (``open_c3d`` reads it in pieces)."""
+    return open_c3d(path).frames()
 
 
 def parameter_offsets(section: bytes, endian: str = "<") -> dict[tuple[str, str], tuple[int, int]]:

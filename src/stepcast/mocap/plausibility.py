@@ -67,10 +67,10 @@ class _quiet_all_nan:
         self._catch.__exit__(*exc)
 
 
-def leg_reach(trunk_z: NDArray[np.float64], feet_z: NDArray[np.float64]) -> float | None:
-    """How far apart the feet can be [m]: twice the hip group's median height above the feet,
-    from the recording itself; None where that height is not positive (no reach to check)."""
-    height = trunk_z - np.nanmean(feet_z, axis=1)
+def leg_reach(height: NDArray[np.float64]) -> float | None:
+    """How far apart the feet can be [m]: twice the median of the hip group's ``height`` above
+    the feet's mean [m], one per frame (NaN where unseen); None where that median is not
+    positive (no reach to check)."""
     height = height[np.isfinite(height)]
     if not len(height):
         return None

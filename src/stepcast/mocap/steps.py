@@ -19,6 +19,7 @@ invalid: an interval that touches them, or whose lookback does, is no step.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,12 +33,13 @@ from stepcast.gait.control import COMMAND_FIELDS, GaitConfig, leg_poses
 from stepcast.gait.cpg import LEFT, LEGS
 from stepcast.gait.feedback import CORRECTIONS
 from stepcast.geometry import relative_pose, rotate, wrap_angle
-from stepcast.mocap.c3d import Recording, read_c3d
+from stepcast.mocap.c3d import C3dFile, Recording, open_c3d
 from stepcast.mocap.clock import estimate_offset, exchange_rows
 from stepcast.mocap.groups import GroupIndex, GroupMap
 from stepcast.mocap.markers import centroid, circular_mean, fill_gaps, group_yaw
 from stepcast.mocap.plausibility import (
     CAPTURE_VOLUME,
+    HALF_WINDOW,
     MAX_SPEED,
     REFUSE_SHARE,
     implausible_samples,
@@ -86,33 +88,32 @@ class Trajectories:
     trunk: NDArray[np.float64]  # (n, 3) hip group centroid [m]
     trunk_yaw: NDArray[np.float64]  # (n,) [rad]
     score: NDArray[np.float64]  # (n,) eq. 9 [m], NaN where invalid
-    implausible: int = 0  # marker samples dropped as physically impossible (``plausibility``)
+    #: per frame and group (the groups' order): markers seen, and samples dropped as physically
+    #: impossible (``plausibility``); and per frame the dropped samples of all grouped markers
+    visible: NDArray[np.int64]  # (n, n_groups)
+    implausible: NDArray[np.int64]  # (n, n_groups)
+    implausible_samples: NDArray[np.int64]  # (n,)
 
 
 def trajectories(
     recording: Recording, groups: dict[str, GroupIndex], detector: StepDetector
 ) -> Trajectories:
-    """Fill short gaps, smooth, and derive the signals step detection needs."""
+    """Fill short gaps, smooth, and derive the signals step detection needs.
+
+    Each frame depends on its neighbours up to ``edge_frames`` away only, so that a recording
+    read in pieces (``scan``) gives the same bits as one read whole.
+    """
     rate = recording.rate
     window = detector.window_frames(rate)
-    if recording.n_frames < window:
-        raise RecordingError(
-            f"{recording.source}: {recording.n_frames} frames is too short; step detection needs "
-            f"at least {window}"
-        )
     # Work on the grouped markers only: real files carry many other points.
     used = np.unique(np.concatenate([g.markers for g in groups.values()]))
     groups = {name: _reindex(g, used) for name, g in groups.items()}
     points = recording.points[:, used]
     implausible = implausible_samples(points, rate)
-    for name, group in groups.items():
-        seen = np.isfinite(points[:, group.markers]).all(axis=2).sum()
-        if seen and implausible[:, group.markers].sum() > REFUSE_SHARE * seen:
-            raise RecordingError(
-                f"{recording.source}: most samples of the {name} group are implausible (beyond "
-                f"{CAPTURE_VOLUME:g} m or jumping faster than {MAX_SPEED:g} m/s): the file is "
-                "corrupt, or its units are not what POINT:UNITS says"
-            )
+    visible = np.stack(
+        [np.isfinite(points[:, g.markers]).all(axis=2).sum(axis=1) for g in groups.values()], axis=1
+    )
+    dropped = np.stack([implausible[:, g.markers].sum(axis=1) for g in groups.values()], axis=1)
     points = np.where(implausible[..., None], np.nan, points)
     filled = fill_gaps(points, round(detector.max_gap * rate))
     # mode="nearest" is a plain convolution: a missing sample spoils only its own window.
@@ -136,8 +137,16 @@ def trajectories(
         trunk,
         trunk_yaw,
         score,
-        int(implausible.sum()),
+        visible,
+        dropped,
+        implausible.sum(axis=1),
     )
+
+
+def edge_frames(detector: StepDetector, rate: float) -> int:
+    """How far a frame's signals reach in ``trajectories`` [frames]: the plausibility check's
+    neighbours, a bridged gap and its two ends, half the smoothing window."""
+    return HALF_WINDOW + round(detector.max_gap * rate) + 2 + detector.window_frames(rate) // 2
 
 
 def _reindex(group: GroupIndex, used: NDArray[np.int64]) -> GroupIndex:
@@ -155,40 +164,136 @@ def _reindex(group: GroupIndex, used: NDArray[np.int64]) -> GroupIndex:
     )
 
 
-def detect_steps(
-    traj: Trajectories, rate: float, detector: StepDetector
-) -> tuple[NDArray, NDArray]:
-    """Frames and stepping legs of every step (paper eq. 9).
-
-    Returns:
-        ``(frames, legs)``: data indices, shape (n_steps,), and ``cpg.LEFT`` / ``cpg.RIGHT``.
-    """
-    score = traj.score
+def low_intervals(
+    score: NDArray[np.float64], rate: float, detector: StepDetector
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    """Every interval with the score below the threshold (paper eq. 9): ``(starts, ends, clean)``,
+    ends exclusive; ``clean`` where neither the interval nor the ``lookback`` before it touches an
+    invalid frame, and the recording does not start within the lookback."""
     valid = np.isfinite(score)
     low = valid & (score < detector.threshold)
     edges = np.diff(np.concatenate(([0], low.view(np.int8), [0])))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     lookback = max(1, round(detector.lookback * rate))
-    settle = max(1, round(detector.settle * rate))
-    # invalid frames before each frame: cumulative count lets us test a window in O(1)
+    # invalid frames before each frame: cumulative count tests a window in O(1)
     invalid_before = np.concatenate(([0], np.cumsum(~valid)))
-    frames, legs = [], []
-    previous_end = 0
-    for start, end in zip(starts, ends, strict=True):
-        first = max(0, start - lookback)
-        touches_invalid = invalid_before[min(end + 1, len(score))] - invalid_before[first] > 0
-        if start - first < lookback or touches_invalid:
-            previous_end = end
-            continue
+    first = np.maximum(0, starts - lookback)
+    touches = invalid_before[np.minimum(ends + 1, len(score))] - invalid_before[first] > 0
+    return starts, ends, (starts - first >= lookback) & ~touches
+
+
+def step_frames(
+    traj: Trajectories,
+    starts: NDArray[np.int64],
+    ends: NDArray[np.int64],
+    previous_ends: NDArray[np.int64],
+    rate: float,
+    detector: StepDetector,
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The frame and the stepping leg (``cpg.LEFT`` / ``cpg.RIGHT``) of the step of each of the
+    intervals ``starts``, ``ends`` (``low_intervals``), each with the end of the interval before
+    it (0 for the first): the stepping foot is the one higher since then, within the lookback."""
+    lookback = max(1, round(detector.lookback * rate))
+    settle = max(1, round(detector.settle * rate))
+    frames = np.empty(len(starts), dtype=np.int64)
+    legs = np.empty(len(starts), dtype=np.int64)
+    for i, (start, end, previous_end) in enumerate(zip(starts, ends, previous_ends, strict=True)):
         # the lowest score early in the interval: when the robot then stands still, the whole
         # rest of the interval scores about zero and says nothing about when the foot landed
-        frame = start + int(np.argmin(score[start : min(end, start + settle)]))
-        swing = slice(max(previous_end, first), start)
+        frames[i] = start + int(np.argmin(traj.score[start : min(end, start + settle)]))
+        swing = slice(max(previous_end, start - lookback, 0), start)
+        if swing.start == start:  # the recording starts here: no step (``low_intervals``)
+            legs[i] = LEFT
+            continue
         height = traj.feet[swing, :, 2].mean(axis=0)
-        frames.append(frame)
-        legs.append(LEFT if height[LEFT] > height[1 - LEFT] else 1 - LEFT)
-        previous_end = end
-    return np.asarray(frames, dtype=np.int64), np.asarray(legs, dtype=np.int64)
+        legs[i] = LEFT if height[LEFT] > height[1 - LEFT] else 1 - LEFT
+    return frames, legs
+
+
+#: Frames of a recording handled at once (``scan``): 100 s at 100 Hz.
+CHUNK_FRAMES = 10_000
+
+
+@dataclass(frozen=True)
+class Scan:
+    """The steps of a recording, found piece by piece (``scan``)."""
+
+    steps: pd.DataFrame  # ``footsteps``' columns, and ``frame`` (the data index)
+    score: NDArray[np.float64]  # (n_frames,) eq. 9 [m], NaN where invalid
+    reach: float | None  # ``plausibility.leg_reach`` of the whole recording [m]
+    implausible_samples: int
+
+
+def scan(
+    source: Recording | C3dFile,
+    groups: dict[str, GroupIndex],
+    detector: StepDetector,
+    chunk: int | None = None,
+) -> Scan:
+    """Detect the steps of a recording and measure their footsteps, ``chunk`` frames at a time
+    (default ``CHUNK_FRAMES``).
+
+    Each piece is read with enough frames on both sides that its own frames get the bits the
+    whole recording would give them (``edge_frames``), and the steps and footsteps that start
+    in it. What needs the whole recording (which intervals are clean, the legs' reach, the share
+    of implausible samples) is decided from per-frame numbers: 16 bytes a frame.
+
+    Raises:
+        RecordingError: too short, no frame with the hip and both feet, or a group mostly
+            implausible.
+    """
+    rate, n, chunk = source.rate, source.n_frames, chunk or CHUNK_FRAMES
+    window = detector.window_frames(rate)
+    if n < window:
+        raise RecordingError(
+            f"{source.source}: {n} frames is too short; step detection needs at least {window}"
+        )
+    edge = edge_frames(detector, rate)
+    reach_after = max(1, round(detector.settle * rate)) + max(
+        1, round(detector.footstep_window * rate)
+    )
+    margin = edge + max(max(1, round(detector.lookback * rate)), reach_after)
+    score, height = np.empty(n), np.empty(n)
+    visible = implausible = np.zeros(len(groups), dtype=np.int64)
+    dropped, pieces = 0, []
+    for a in range(0, n, chunk):
+        b = min(n, a + chunk)
+        lo, hi = max(0, a - margin), min(n, b + margin)
+        traj = trajectories(source.frames(lo, hi), groups, detector)
+        core = slice(a - lo, b - lo)
+        score[a:b] = traj.score[core]
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # frames with neither foot seen
+            height[a:b] = traj.trunk[core, 2] - np.nanmean(traj.feet[core, :, 2], axis=1)
+        visible = visible + traj.visible[core].sum(axis=0)
+        implausible = implausible + traj.implausible[core].sum(axis=0)
+        dropped += int(traj.implausible_samples[core].sum())
+        starts, ends, _ = low_intervals(traj.score, rate, detector)
+        previous = np.concatenate(([0], ends[:-1]))
+        mine = (starts >= core.start) & (starts < core.stop)
+        frames, legs = step_frames(traj, starts[mine], ends[mine], previous[mine], rate, detector)
+        piece = footsteps(traj, frames, legs, rate, detector)
+        piece.insert(1, "frame", lo + frames)
+        piece["start"] = lo + starts[mine]
+        pieces.append(piece)
+    for name, seen, bad in zip(groups, visible, implausible, strict=True):
+        if seen and bad > REFUSE_SHARE * seen:
+            raise RecordingError(
+                f"{source.source}: most samples of the {name} group are implausible (beyond "
+                f"{CAPTURE_VOLUME:g} m or jumping faster than {MAX_SPEED:g} m/s): the file is "
+                "corrupt, or its units are not what POINT:UNITS says"
+            )
+    if not np.isfinite(score).any():
+        raise RecordingError(
+            f"{source.source}: no frame has the hip and both feet visible; nothing to detect"
+        )
+    starts, _, clean = low_intervals(score, rate, detector)
+    # an empty piece's columns have no string dtype to keep
+    steps = pd.concat([p for p in pieces if len(p)] or pieces[:1], ignore_index=True)
+    steps = steps[np.isin(steps["start"].to_numpy(), starts[clean])]
+    return Scan(
+        steps.drop(columns="start").reset_index(drop=True), score, leg_reach(height), dropped
+    )
 
 
 def footsteps(
@@ -262,6 +367,10 @@ FEEDBACK_STEP_COLUMNS = (*STEP_CORRECTIONS, *(f"{name}_step" for name in STEP_CO
 LEG_ANGLE_COLUMNS = tuple(
     f"{role}_leg_{angle}" for role in ("swing", "support") for angle in ("roll", "pitch", "yaw")
 )
+
+
+#: The columns of a gait log that ``pair_with_gait_log`` reads.
+PAIRED_COLUMNS = (*GAIT_LOG_COLUMNS, "valid", *CORRECTIONS)
 
 
 def pair_with_gait_log(
@@ -362,23 +471,16 @@ def _attach_feedback(
 
 
 def extract_steps(
-    recording: Recording,
+    recording: Recording | C3dFile,
     groups: dict[str, GroupIndex],
     detector: StepDetector | None = None,
-    gait_log: pd.DataFrame | None = None,
-    gait: GaitConfig | None = None,
 ) -> pd.DataFrame:
-    """Detect steps in a recording and measure their footsteps; see ``docs/files.md`` for columns."""
-    detector = detector or StepDetector()
-    traj = trajectories(recording, groups, detector)
-    if not np.isfinite(traj.score).any():
-        raise RecordingError(
-            f"{recording.source}: no frame has the hip and both feet visible; nothing to detect"
-        )
-    frames, legs = detect_steps(traj, recording.rate, detector)
-    steps = footsteps(traj, frames, legs, recording.rate, detector)
-    steps.insert(1, "frame", recording.first_frame + frames)
-    reach = leg_reach(traj.trunk[:, 2], traj.feet[:, :, 2])
+    """Detect steps in a recording and measure their footsteps; see ``docs/files.md`` for columns
+    (``pair_with_gait_log`` adds the commands). A ``C3dFile`` is read in pieces (``scan``), so
+    that memory does not grow with its length."""
+    found = scan(recording, groups, detector or StepDetector())
+    steps, reach = found.steps, found.reach
+    steps["frame"] += recording.first_frame
     too_long = (
         np.hypot(steps["q_sagittal"], steps["q_lateral"]).to_numpy() > reach
         if reach is not None
@@ -390,9 +492,7 @@ def extract_steps(
             f"legs can reach ({reach:.2f} m, twice the hip height): the recording is corrupt"
         )
     steps = steps[~too_long].reset_index(drop=True)
-    if gait_log is not None:
-        steps = pair_with_gait_log(steps, gait_log, gait)
-    steps.attrs["implausible_samples"] = traj.implausible
+    steps.attrs["implausible_samples"] = found.implausible_samples
     steps.attrs["rejected_footsteps"] = int(too_long.sum())
     return steps
 
@@ -424,13 +524,27 @@ def gait_log_steps(
     return pair_with_gait_log(steps, gait_log, gait, source)
 
 
-def read_table(path: Path, what: str) -> pd.DataFrame:
-    """A table from Parquet (or CSV for ``.csv``), with a one-line error naming ``what`` it is."""
+def read_table(path: Path, what: str, columns: tuple[str, ...] | None = None) -> pd.DataFrame:
+    """A table from Parquet (or CSV for ``.csv``), with a one-line error naming ``what`` it is;
+    only those of ``columns`` it has, where given (an hour's gait log is 35 columns)."""
     path = Path(path)
     try:
         if path.suffix.lower() == ".csv":
-            return pd.read_csv(path)
-        return pd.read_parquet(path)
+            return pd.read_csv(path, usecols=None if columns is None else lambda c: c in columns)
+        import pyarrow.parquet as pq
+
+        with pq.ParquetFile(path) as table:
+            names = table.schema_arrow.names
+            wanted = names if columns is None else [c for c in names if c in columns]
+            # a row group at a time, in one thread: pyarrow's own whole-file read of an hour's
+            # gait log peaks at 4 times the table it returns; this one at 2.7 times
+            pieces = [
+                table.read_row_group(i, columns=wanted, use_threads=False).to_pandas()
+                for i in range(table.num_row_groups)
+            ]
+            if not pieces:
+                return table.schema_arrow.empty_table().select(wanted).to_pandas()
+        return pd.concat(pieces, ignore_index=True) if len(pieces) > 1 else pieces[0]
     except FileNotFoundError:
         raise RecordingError(f"{what} {str(path)!r} does not exist") from None
     except Exception as exc:  # pandas and pyarrow raise many kinds for unreadable files
@@ -464,7 +578,7 @@ def recording_steps(
             data (``mocap.clock``); None: ``"auto"`` with a ``gait_map``, else 0 (stepcast's own
             logs share the capture's clock). The table's ``attrs["clock"]`` says what was used.
     """
-    recording = read_c3d(c3d)
+    recording = open_c3d(c3d)
     group_map = GroupMap.from_toml(groups) if groups else GroupMap.stepcast()
     if gait_log is None:
         log = None
@@ -474,7 +588,7 @@ def recording_steps(
             gait_log, GaitMap.stepcast() if shipped else GaitMap.from_toml(gait_map)
         )
     else:
-        log = read_table(gait_log, "gait log")
+        log = read_table(gait_log, "gait log", PAIRED_COLUMNS)
     table = extract_steps(recording, group_map.resolve(recording), detector)
     attrs = dict(table.attrs)
     if log is not None:

@@ -10,7 +10,7 @@ import pandas as pd
 from stepcast.atomic import atomic_directory, write_json, write_table
 from stepcast.errors import InvalidConfigError
 from stepcast.gait.control import GaitConfig
-from stepcast.mocap.steps import gait_log_steps, read_table, recording_steps
+from stepcast.mocap.steps import PAIRED_COLUMNS, gait_log_steps, read_table, recording_steps
 from stepcast.predict.base import FOOTPRINT, Predictor, require_target
 from stepcast.predict.model_file import load_model
 from stepcast.predict.models import TermPredictor
@@ -44,7 +44,9 @@ def recording_of(
         )
         return steps, gait
     if suffix in (".parquet", ".csv"):
-        return gait_log_steps(read_table(source, "gait log"), gait, str(source)), gait
+        return gait_log_steps(
+            read_table(source, "gait log", PAIRED_COLUMNS), gait, str(source)
+        ), gait
     raise InvalidConfigError(
         f"{str(source)!r}: give a session directory, a .c3d file or a gait log (.parquet/.csv)"
     )

@@ -32,10 +32,17 @@ from stepcast.gait.cpg import LEGS
 from stepcast.gait.feedback import TERMS as FEEDBACK_TERMS
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.geometry import quat_yaw, wrap_angle
-from stepcast.mocap.c3d import C3dStream, read_c3d
+from stepcast.mocap.c3d import C3dStream, open_c3d
 from stepcast.mocap.groups import GroupMap
 from stepcast.mocap.robot_log import BagWriter
-from stepcast.mocap.steps import StepDetector, extract_steps, read_table, trajectories
+from stepcast.mocap.steps import (
+    PAIRED_COLUMNS,
+    StepDetector,
+    extract_steps,
+    pair_with_gait_log,
+    read_table,
+    scan,
+)
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import marker_labels
 from stepcast.sim.capture import CaptureConfig, CaptureStream
@@ -305,15 +312,11 @@ def session_steps(directory: Path, detector: StepDetector | None = None) -> pd.D
         if not (directory / name).is_file():
             raise RecordingError(f"{directory} is not a stepcast session: {name} is missing")
     meta = read_metadata(directory)
-    recording = read_c3d(directory / C3D)
+    recording = open_c3d(directory / C3D)
     groups = GroupMap.stepcast().resolve(recording)
-    steps = extract_steps(
-        recording,
-        groups,
-        detector,
-        read_table(directory / GAIT_LOG, "the session's gait log"),
-        meta_gait(meta, directory),
-    )
+    steps = extract_steps(recording, groups, detector)  # before the gait log is in memory
+    gait_log = read_table(directory / GAIT_LOG, "the session's gait log", PAIRED_COLUMNS)
+    steps = pair_with_gait_log(steps, gait_log, meta_gait(meta, directory))
     steps.insert(0, "session", directory.name)
     steps.insert(0, "robot", str(meta["robot"]["name"]))
     if (directory / TRUTH).is_file():
@@ -396,12 +399,12 @@ def detection_report(
     directory = Path(directory)
     steps = session_steps(directory, detector) if steps is None else steps
     truth = read_table(directory / TRUTH, "the session's ground truth")
-    recording = read_c3d(directory / C3D)
-    traj = trajectories(recording, GroupMap.stepcast().resolve(recording), detector)
+    recording = open_c3d(directory / C3D)
+    score = scan(recording, GroupMap.stepcast().resolve(recording), detector).score
     lookback = round(detector.lookback * recording.rate)
     frames = np.array([recording.frame_of(t) for t in truth["time"]], dtype=np.int64)
     seen = np.array(
-        [np.isfinite(traj.score[max(0, f - lookback) : f + 6]).all() for f in frames], dtype=bool
+        [np.isfinite(score[max(0, f - lookback) : f + 6]).all() for f in frames], dtype=bool
     )
     matched = steps["true_time"].notna().to_numpy()
     timing = np.abs(steps["time"] - steps["true_time"]).to_numpy()[matched] * recording.rate
