@@ -243,10 +243,14 @@ def test_feedback_beside_the_open_loop(quick_results):
     assert "## Trunk-attitude feedback beside the open loop" in (out / "report.md").read_text()
 
 
-def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path):
+def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path, monkeypatch):
     """Issue 13: with feedback off, metrics.json of the paper's experiments is the same, bit for
     bit: everything but the feedback section."""
+    from stepcast.report import document
+
     _, metrics = quick_results
+    # the figures (a third of the run) are drawn from the metrics, and are not compared here
+    monkeypatch.setattr(document, "write_figures", lambda folder, results: folder.mkdir())
     off = reproduce(
         tmp_path / "off",
         dataclasses.replace(ReproduceConfig.quick(seed=3), feedback=False, imported=()),

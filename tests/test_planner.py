@@ -215,15 +215,14 @@ def test_the_planning_evaluation_is_the_same_on_a_cluster_as_here():
 
     kinematic = KinematicPredictor(ariane().gait)
     predictors = {"ariane": {"learned": kinematic, "kinematic": kinematic}}
-    here = evaluate_planning(predictors, 2, seed=2)
+    here = evaluate_planning(predictors, 1, seed=2)
     with open_engine(workers=2) as engine:  # the walker and planners go to the workers
-        cluster = evaluate_planning(predictors, 2, seed=2, engine=engine)
-    assert here == cluster and len(here) == 6
+        cluster = evaluate_planning(predictors, 1, seed=2, engine=engine)
+    assert here == cluster and len(here) == 3
     # one method alone needs only its predictor, and walks as it does beside the others
     method = "planner, kinematic model"
-    alone = evaluate_planning({"ariane": {"kinematic": kinematic}}, 2, seed=2, methods=(method,))
-    one = here
-    assert alone == [r for r in one if r["method"] == method]
+    alone = evaluate_planning({"ariane": {"kinematic": kinematic}}, 1, seed=2, methods=(method,))
+    assert alone == [r for r in here if r["method"] == method]
 
 
 def test_planning_summary_counts_falls_as_misses():

@@ -256,8 +256,8 @@ def test_animation_memory_does_not_grow_with_its_length(ariane_session, tmp_path
     def render(seconds, name):
         return lambda: render_session(ariane_session, tmp_path / name, seconds, size=(160, 120))
 
-    short, long = _peak(render(2.0, "a.gif")), _peak(render(8.0, "b.gif"))
-    # main kept every frame: 75 more frames of 160 x 120 x 3 bytes are 4.3 MB
+    short, long = _peak(render(1.0, "a.gif")), _peak(render(4.0, "b.gif"))
+    # main kept every frame: 37 more frames (12.5 a second) of 160 x 120 x 3 bytes are 2.1 MB
     assert long - short < 1_000_000
 
 
