@@ -381,3 +381,130 @@ def test_bad_values_in_a_robot_files_mjcf_table_are_one_line(tmp_path, capsys, m
     assert code == 2 and not out.exists()
     assert len([line for line in err if "error:" in line]) == 1, err
     assert __import__("re").search(message, err[-1]), err
+
+
+def test_names_stepcast_adds_never_collide_with_the_models(tmp_path):
+    """Issue 28: the model's own ``imu`` site (its gyro on it), a ``floor`` body, a ``track``
+    camera and a ``grid`` material stay, renamed where stepcast adds its own; the robot walks."""
+    from stepcast.sim.session import walk_session
+
+    text = BIPED.read_text()
+    text = text.replace(
+        '<inertial pos="0 0 0.08" mass="1.5" diaginertia="0.006 0.005 0.003"/>',
+        '<inertial pos="0 0 0.08" mass="1.5" diaginertia="0.006 0.005 0.003"/>'
+        '<site name="imu" pos="0 0 0.1"/><camera name="track" pos="1 0 0"/>'
+        '<geom type="sphere" size="0.01" pos="0 0 0.15" material="grid" contype="0" '
+        'conaffinity="0" mass="0"/>',
+    )
+    text = text.replace(
+        "<worldbody>",
+        '<worldbody><body name="floor" pos="3 3 0"><geom type="box" size=".05 .05 .05"/></body>',
+    )
+    text = text.replace(
+        "<asset>", '<asset><texture name="grid" type="2d" builtin="flat" width="8" height="8"/>'
+        '<material name="grid" texture="grid" rgba="1 0 0 1"/>',
+    )  # fmt: skip
+    text = text.replace(
+        "</actuator>", '</actuator><sensor><gyro name="my_gyro" site="imu"/></sensor>'
+    )
+    path = _write(tmp_path, "named.xml", text)
+    model = load_model(load_robot(str(path)))
+    names = {
+        kind: {mujoco.mj_id2name(model, obj, i) for i in range(count)}
+        for kind, obj, count in (
+            ("site", mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+            ("camera", mujoco.mjtObj.mjOBJ_CAMERA, model.ncam),
+            ("body", mujoco.mjtObj.mjOBJ_BODY, model.nbody),
+            ("material", mujoco.mjtObj.mjOBJ_MATERIAL, model.nmat),
+        )
+    }
+    assert {"imu", "imu_model"} <= names["site"] and {"track", "track_model"} <= names["camera"]
+    assert "floor" in names["body"] and {"grid", "grid_model"} <= names["material"]
+    gyro = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "my_gyro")
+    assert model.sensor_objid[gyro] == mujoco.mj_name2id(
+        model, mujoco.mjtObj.mjOBJ_SITE, "imu_model"
+    )
+    summary = walk_session(load_robot(str(path)), 0.05, 1, tmp_path / "walk")
+    assert summary.simulated_seconds == pytest.approx(3.0)
+
+
+def test_the_tracking_camera_frames_a_robot_of_any_size(tmp_path):
+    """Issue 28: the render's camera is framed from the robot's size: the soles and the head of
+    the biped, and of a copy three times as tall, lie well inside the picture (the camera had one
+    place for every robot, and cut off the feet of a 1.2 m T1)."""
+    import re
+
+    def scaled(match: re.Match) -> str:
+        numbers = " ".join(f"{3 * float(v):.9g}" for v in match.group(2).split())
+        return f'{match.group(1)}="{numbers}"'
+
+    tall = re.sub(r'\b(pos|fromto|size)="([^"]*)"', scaled, BIPED.read_text())
+    for path in (BIPED, _write(tmp_path, "tall.xml", tall)):
+        model = load_model(load_robot(str(path)))
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)  # the camera tracks the subtree's centre of mass
+        cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "track")
+        half = np.tan(np.radians(model.cam_fovy[cam]) / 2)  # vertical; the picture is 4:3
+        points = [data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)]
+                  for n in ("left_sole", "right_sole", "HEAD1")]  # fmt: skip
+        for point in points:
+            x, y, z = data.cam_xmat[cam].reshape(3, 3).T @ (point - data.cam_xpos[cam])
+            assert z < 0 and abs(y / z) < 0.8 * half and abs(x / z) < 0.8 * half * 4 / 3, path
+
+
+def _armed_biped(tmp_path: Path) -> Path:
+    """The biped with an arm on a position servo, and two keyframes: ``home`` (arm 0.5 rad)
+    and ``wave`` (arm -0.3 rad)."""
+    text = (
+        BIPED.read_text()
+        .replace(
+            '<body name="head_link" pos="0 0 0.2">',
+            '<body name="arm" pos="0 0.08 0.15"><joint name="shoulder" axis="0 1 0"/>'
+            '<geom type="capsule" fromto="0 0 0 0 0 -0.12" size="0.01" mass="0.05"/></body>'
+            '<body name="head_link" pos="0 0 0.2">',
+        )
+        .replace("</actuator>", '<position name="shoulder" joint="shoulder" kp="5"/></actuator>')
+    )
+    model = mujoco.MjModel.from_xml_string(text.replace("no_such_shell.stl", "x.stl").replace(
+        '<mesh name="shell" file="x.stl"/>', "").replace('<geom type="mesh" mesh="shell" '
+        'contype="0" conaffinity="0"/>', ""))  # fmt: skip
+    at = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "shoulder")]
+    keys = []
+    for name, angle in (("home", 0.5), ("wave", -0.3)):
+        qpos = model.qpos0.copy()
+        qpos[at] = angle
+        keys.append(f'<key name="{name}" qpos="{" ".join(f"{v:.9g}" for v in qpos)}"/>')
+    text = text.replace("</mujoco>", f"<keyframe>{''.join(keys)}</keyframe></mujoco>")
+    return _write(tmp_path, "armed.xml", text)
+
+
+def test_joints_beside_the_legs_are_held_at_the_models_keyframe(tmp_path, capsys):
+    """Issue 28: the arms (the head, a waist) stand and stay at the model's ``home`` keyframe,
+    or at the one the robot file names, not straight out at 0; a keyframe the model lacks is
+    one line, exit 2."""
+    from stepcast.sim.simulator import standing_pose
+
+    model_file = _armed_biped(tmp_path)
+    for keyframe, angle in ((None, 0.5), ("wave", -0.3)):
+        line = "" if keyframe is None else f'keyframe = "{keyframe}"\n'
+        robot = load_robot(
+            str(_write(tmp_path, "r.toml", f'[mjcf]\nfile = "{model_file}"\n{line}'))
+        )
+        model = load_model(robot)
+        data = mujoco.MjData(model)
+        shoulder = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "shoulder")
+        servo = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "shoulder")
+        data.qpos[:] = standing_pose(robot, model, ModelIndex.of(model))
+        assert data.qpos[model.jnt_qposadr[shoulder]] == pytest.approx(angle)
+        mujoco.mj_forward(model, data)  # the walker never sets this servo: its set-point is 0
+        assert data.actuator_force[servo] == pytest.approx(0.0, abs=1e-12)
+        data.qpos[model.jnt_qposadr[shoulder]] = 0.0
+        mujoco.mj_forward(model, data)  # at 0 it pulls back to the posture, kp 5 N m/rad
+        assert data.actuator_force[servo] == pytest.approx(5.0 * angle)
+    bad = _write(tmp_path, "bad.toml", f'[mjcf]\nfile = "{model_file}"\nkeyframe = "dance"\n')
+    code = main(["walk", "--robot", str(bad), "--minutes", "0.01", "--out", str(tmp_path / "b")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert (
+        "no keyframe 'dance'" in err and "'home', 'wave'" in err and not (tmp_path / "b").exists()
+    )

@@ -164,8 +164,15 @@ class MjcfSource:
     servo_speed: float = 4.8  # servo no-load speed [rad/s] (the XM430-W350's 46 rpm)
     servo_gain: float = 21.1  # kp of a position servo stepcast adds where a joint has none
     servo_torque: float = 5.0  # its torque limit [N m]
+    #: the model's keyframe whose posture holds the joints that are not the legs' (arms, head,
+    #: waist); None: ``home`` where the model has one, else every such joint at 0
+    keyframe: str | None = None
 
     def __post_init__(self) -> None:
+        if self.keyframe is not None and not (isinstance(self.keyframe, str) and self.keyframe):
+            raise InvalidConfigError(
+                f"[mjcf] keyframe = {self.keyframe!r}; valid: the name of one of the model's keys"
+            )
         for name in ("servo_speed", "servo_gain", "servo_torque"):
             value = getattr(self, name)
             if not (
@@ -185,6 +192,7 @@ class MjcfSource:
             "servo_speed": self.servo_speed,
             "servo_gain": self.servo_gain,
             "servo_torque": self.servo_torque,
+            "keyframe": self.keyframe,
         }
 
     @classmethod
@@ -197,6 +205,7 @@ class MjcfSource:
             servo_speed=float(data.get("servo_speed", 4.8)),
             servo_gain=float(data.get("servo_gain", 21.1)),
             servo_torque=float(data.get("servo_torque", 5.0)),
+            keyframe=data.get("keyframe"),
         )
 
     @property

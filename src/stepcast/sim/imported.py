@@ -35,7 +35,7 @@ from stepcast.gait.cpg import LEGS, OUTWARD_SIGN
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.individuals import Individual
 from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
-from stepcast.robot.markers import MARKER_GROUPS, placed_marker_positions
+from stepcast.robot.markers import MARKER_GROUPS, marker_labels, placed_marker_positions
 from stepcast.robot.skeleton import LegChain, Skeleton
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
@@ -303,8 +303,10 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     """
     path = source.path
     spec, dropped = read_spec(Path(path))
+    _free_added_names(spec)
     model = compile_spec(spec, path)
     legs = resolve_legs(model, source.legs, path)
+    _hold_posture(spec, model, source.keyframe, {j for side in legs.joints for j in side}, path)
     trunk = spec.body(legs.trunk)
     if not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in trunk.joints):
         trunk.add_freejoint()
@@ -350,6 +352,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
         _sole_box(spec, foot, source.legs.sole_geoms[i] if source.legs else (), path)
         for i, foot in enumerate(feet)
     ]
+    scale = _trunk_height(model, trunk.name, feet, [sole[0] for sole in soles]) / CAMERA_HEIGHT
     head = spec.body(legs.head) if legs.head else None
     renamed = {trunk.name: "trunk"}
     if head is not None and head is not trunk:
@@ -359,7 +362,9 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     _rename_bodies(spec, renamed, path)
     _add_world(spec)
     cam = trunk.add_camera(
-        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.85, -0.7, 0.2]
+        name="track",
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        pos=scale * np.array([0.85, -0.7, 0.2]),  # sim.mjcf's camera, for the robot's size
     )
     cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
     cam.alt.xyaxes = [0.6357, 0.7719, 0, -0.1396, 0.1150, 0.9835]
@@ -398,6 +403,121 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     if dropped:
         _add_visuals(spec, trunk, head)
     return spec, dataclasses.replace(legs, foot_size=soles[0][1:3])
+
+
+def added_names() -> dict[str, set[str]]:
+    """The names of the elements stepcast adds to a robot's model, per kind of element."""
+    return {
+        "site": {"imu", *(f"{leg}_sole{end}" for leg in LEGS for end in ("", "_zone"))}
+        | set(marker_labels()),
+        "camera": {"track"},
+        "light": {"sun"},
+        "geom": {"floor"},
+        "texture": {"sky", "grid"},
+        "material": {"grid"},
+        "sensor": {f"{leg}_touch" for leg in LEGS},
+    }
+
+
+_OBJ = mujoco.mjtObj
+#: Sensors name the element they read by its name and kind (``objtype``, ``reftype``).
+_SENSOR_KINDS = {"site": _OBJ.mjOBJ_SITE, "camera": _OBJ.mjOBJ_CAMERA, "geom": _OBJ.mjOBJ_GEOM}
+
+
+def _free_added_names(spec: mujoco.MjSpec) -> None:
+    """Rename the model's own elements that carry a name stepcast gives what it adds (the T1's
+    ``imu`` site, a ``track`` camera, a ``floor`` geom) to ``{name}_model``, and every
+    reference to them: the model keeps them, under a name nobody else has."""
+    for kind, names in added_names().items():
+        taken = {e.name for e in getattr(spec, f"{kind}s")}
+        for old in sorted(names & taken):
+            new = f"{old}_model"
+            while new in taken:
+                new += "_"
+            getattr(spec, kind)(old).name = new
+            taken.add(new)
+            for sensor in spec.sensors if kind in _SENSOR_KINDS else ():
+                if sensor.objtype == _SENSOR_KINDS[kind] and sensor.objname == old:
+                    sensor.objname = new
+                if sensor.reftype == _SENSOR_KINDS[kind] and sensor.refname == old:
+                    sensor.refname = new
+            if kind == "geom":
+                for pair in spec.pairs:
+                    pair.geomname1 = new if pair.geomname1 == old else pair.geomname1
+                    pair.geomname2 = new if pair.geomname2 == old else pair.geomname2
+            if kind == "material":
+                for item in [*spec.geoms, *spec.sites, *spec.skins, *spec.tendons]:
+                    item.material = new if item.material == old else item.material
+            if kind == "texture":
+                for material in spec.materials:
+                    material.textures = [new if t == old else t for t in material.textures]
+
+
+#: Prefix of the numerics that say where a held joint starts (``hold_posture``).
+HOLD = "stepcast_hold:"
+
+
+def _hold_posture(
+    spec: mujoco.MjSpec, model: mujoco.MjModel, keyframe: str | None, legs: set[str], path: str
+) -> None:
+    """Hold the joints that are not the legs' at the posture of ``keyframe`` (default ``home``
+    where the model has it): their position servos' bias is set so that a set-point of 0 holds
+    it, and a numeric ``stepcast_hold:{joint}`` says where each starts (``hold_posture``)."""
+    keys = [mujoco.mj_id2name(model, _OBJ.mjOBJ_KEY, k) for k in range(model.nkey)]
+    if keyframe is not None and keyframe not in keys:
+        raise RobotFileError(
+            f"MJCF model {path!r} has no keyframe {keyframe!r}; its keyframes: "
+            f"{', '.join(repr(k) for k in keys) or 'none'}"
+        )
+    name = keyframe or ("home" if "home" in keys else None)
+    if name is None:
+        return
+    qpos = model.key_qpos[keys.index(name)]
+    actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    for j in range(model.njnt):
+        joint = mujoco.mj_id2name(model, _OBJ.mjOBJ_JOINT, j)
+        if joint in legs or model.jnt_type[j] not in (
+            int(_HINGE),
+            int(mujoco.mjtJoint.mjJNT_SLIDE),
+        ):
+            continue
+        value = float(qpos[model.jnt_qposadr[j]])
+        spec.add_numeric(name=f"{HOLD}{joint}", data=[value])
+        act = actuators.get(joint)
+        if act is not None and _is_position_servo(act):
+            act.biasprm = [act.gainprm[0] * value, *act.biasprm[1:]]
+
+
+def hold_posture(model: mujoco.MjModel, qpos: np.ndarray) -> None:
+    """Set ``qpos``'s held joints to the posture ``_hold_posture`` recorded in ``model``."""
+    for n in range(model.nnumeric):
+        name = mujoco.mj_id2name(model, _OBJ.mjOBJ_NUMERIC, n)
+        if name.startswith(HOLD):
+            joint = mujoco.mj_name2id(model, _OBJ.mjOBJ_JOINT, name[len(HOLD) :])
+            qpos[model.jnt_qposadr[joint]] = model.numeric_data[model.numeric_adr[n]]
+
+
+#: The trunk's height above the soles that the tracking camera of stepcast's own robots frames
+#: (ariane's, in its model's initial pose) [m]; an imported robot's camera is as far again as
+#: its own trunk is higher.
+CAMERA_HEIGHT = 0.32
+
+
+def _trunk_height(
+    model: mujoco.MjModel, trunk: str, feet: list[mujoco.MjsBody], soles: list[np.ndarray]
+) -> float:
+    """The trunk's height above the mean of the sole centres (in the feet's frames) in the
+    model's initial pose [m]."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    z = [
+        data.xpos[i][2] + data.xmat[i].reshape(3, 3)[2] @ centre
+        for i, centre in zip(
+            [mujoco.mj_name2id(model, _OBJ.mjOBJ_BODY, foot.name) for foot in feet], soles,
+            strict=True,
+        )
+    ]  # fmt: skip
+    return float(data.xpos[mujoco.mj_name2id(model, _OBJ.mjOBJ_BODY, trunk)][2] - np.mean(z))
 
 
 def _rename_bodies(spec: mujoco.MjSpec, renamed: dict[str, str], path: str) -> None:
@@ -662,9 +782,9 @@ def _relative_frame(model: mujoco.MjModel, a: int, b: int):
     return tuple(pos), tuple(quat)
 
 
-def source_of(path: Path, legs: LegMap | None = None, **servo: float) -> MjcfSource:
+def source_of(path: Path, legs: LegMap | None = None, **servo: object) -> MjcfSource:
     """The ``MjcfSource`` of a model file (its sha256 taken now)."""
     path = Path(path).resolve()
     if not path.is_file():
         raise RobotFileError(f"MJCF file {str(path)!r} does not exist")
-    return MjcfSource(path=str(path), sha256=file_sha256(path), legs=legs, **servo)
+    return MjcfSource(path=str(path), sha256=file_sha256(path), legs=legs, **servo)  # type: ignore[arg-type]

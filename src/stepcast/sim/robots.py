@@ -121,7 +121,7 @@ def _op3(spec: str) -> Individual:
     return dataclasses.replace(base, name=spec, imperfections=imperfections)
 
 
-_MJCF_KEYS = {"file", "legs", "servo_speed", "servo_gain", "servo_torque"}
+_MJCF_KEYS = {"file", "legs", "servo_speed", "servo_gain", "servo_torque", "keyframe"}
 
 
 def robot_from_file(path: Path, data: dict) -> Individual:
@@ -134,7 +134,8 @@ def robot_from_file(path: Path, data: dict) -> Individual:
     check_keys(table, _MJCF_KEYS, f"{where}: [mjcf]", RobotFileError)
     try:
         legs = read_leg_map(table.get("legs"), where)
-        servo = {k: table[k] for k in ("servo_speed", "servo_gain", "servo_torque") if k in table}
+        keys = ("servo_speed", "servo_gain", "servo_torque", "keyframe")
+        servo = {k: table[k] for k in keys if k in table}
         model_path = Path(table["file"])
         if not model_path.is_absolute():
             model_path = Path(path).parent / model_path

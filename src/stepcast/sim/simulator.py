@@ -34,6 +34,7 @@ from stepcast.gait.cpg import LEGS, support_leg
 from stepcast.gait.feedback import TERMS, AttitudeFeedback
 from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.robot.individuals import Individual
+from stepcast.sim.imported import hold_posture
 from stepcast.sim.imu import Imu
 from stepcast.sim.mjcf import DataGather, ModelIndex, load_model, matrix_quaternions
 from stepcast.sim.names import LAST_WARNING
@@ -219,6 +220,7 @@ def gait_activity(
 def standing_pose(individual: Individual, model: mujoco.MjModel, index: ModelIndex) -> NDArray:
     """qpos of the individual in the halt pose, feet on the floor, at the origin."""
     data = mujoco.MjData(model)
+    hold_posture(model, data.qpos)  # an imported robot's arms, head, waist: its keyframe's pose
     halt = halt_pose(individual.gait).reshape(12)
     data.qpos[index.servo_qpos] = halt
     mujoco.mj_kinematics(model, data)
