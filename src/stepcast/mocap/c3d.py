@@ -3,9 +3,9 @@
 ezc3d parses the header and the parameters; the frames are read here, in pieces where the caller
 wants (``C3dFile.frames``): ezc3d cannot skip them, and would hold 65535 frames at once. ezc3d is
 C++, so a malformed file must not be able to take the caller's process down: the header is checked
-here first (magic byte, block pointers, processor type, the data section fits the file), and only
-then does ezc3d parse it, in this process: no file of ``tests/test_fuzz.py`` that passes these
-checks takes ezc3d down.
+here first (magic byte, block pointers, processor type, the parameter section), and only then does
+ezc3d parse it, in this process: no file of ``tests/test_fuzz.py`` that passes these checks takes
+ezc3d down. ``open_c3d`` then checks that the data section holds the frames announced.
 """
 
 from __future__ import annotations
@@ -137,15 +137,6 @@ def _check_header(path: Path) -> _Header:
         raise RecordingError(
             f"{path}: C3D data section starts at block {data_start}, outside the file"
         )
-    if n_points and last >= first and last < 65535 and math.isfinite(scale):
-        frames = last - first + 1
-        word = 4 if scale < 0 else 2
-        expected = (data_start - 1) * 512 + frames * (4 * n_points + n_analog) * word
-        if size < expected:
-            raise RecordingError(
-                f"{path}: truncated C3D file: {size} bytes, but its header announces {frames} frames "
-                f"needing {expected}"
-            )
     return _Header(header, processor, n_points, n_analog, first, last, scale, data_start)
 
 
@@ -198,11 +189,6 @@ def _check_parameters(path: Path, section: bytes, n_blocks: int, endian: str) ->
 
 def _text(values: object) -> list[str]:
     return [str(v).strip() for v in np.atleast_1d(np.asarray(values, dtype=object)).ravel()]
-
-
-#: Frames read at once by ``C3dFile.frames`` callers that walk a whole file (about 16 MB of
-#: doubles for stepcast's 13 markers).
-CHUNK_FRAMES = 50_000
 
 
 def _dec_floats(words: NDArray[np.uint32]) -> NDArray[np.float32]:
@@ -271,26 +257,25 @@ class C3dFile(_Frames):
         )
 
 
-def _parameters(path: Path, header: bytes, data_start: int, frame_bytes: int) -> dict:
-    """ezc3d's header and parameters of ``path``, parsed from a copy that holds its first frame
-    only: ezc3d cannot skip the data, and would hold up to 65535 frames of it."""
+def _parameters(path: Path, header: _Header, layout: _Layout) -> dict:
+    """ezc3d's parameters of ``path``, parsed from a copy that holds its first frames only (the
+    header says one; ezc3d may read a second, and finds zeros): ezc3d cannot skip the data, and
+    would hold up to 65535 frames of it."""
     import ezc3d
 
     with path.open("rb") as f:
-        head = bytearray(f.read((data_start - 1) * 512))
-        data = f.read(2 * frame_bytes)
-    struct.pack_into("<2s", head, 8, header[6:8])  # last frame = first frame
+        head = bytearray(f.read(layout.offset))
+        data = f.read(2 * layout.words * layout.word_bytes)
+    struct.pack_into("<2s", head, 8, header.raw[6:8])  # last frame = first frame
     data += b"\0" * (-len(data) % 512 + 512)
     with tempfile.TemporaryDirectory(prefix="stepcast-c3d-") as folder:
         copy = Path(folder) / "head.c3d"
         copy.write_bytes(bytes(head) + data)
-        c3d = ezc3d.c3d(str(copy), extract_forceplat_data=False)
-        return {"header": c3d["header"], "parameters": c3d["parameters"]}
+        return ezc3d.c3d(str(copy), extract_forceplat_data=False)["parameters"]
 
 
-def _metadata(parsed: dict) -> dict[str, object]:
-    """ezc3d -> plain Python."""
-    parameters = parsed["parameters"]
+def _metadata(parameters: dict) -> dict[str, object]:
+    """ezc3d's parameters -> plain Python."""
     point = parameters.get("POINT", {})
     labels = _text(point["LABELS"]["value"]) if "LABELS" in point else []
     units = (
@@ -373,7 +358,7 @@ def open_c3d(path: Path | str) -> C3dFile:
         header.n_points,
     )
     try:
-        raw = _metadata(_parameters(path, header.raw, header.data_start, words * 4))
+        raw = _metadata(_parameters(path, header, layout))
     except Exception as exc:  # ezc3d's own, or numpy's on what it returned: the file is bad
         raise RecordingError(
             f"{path}: not a readable C3D file ({type(exc).__name__}: {exc})"

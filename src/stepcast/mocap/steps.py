@@ -143,6 +143,11 @@ def trajectories(
     )
 
 
+def _frames(seconds: float, rate: float) -> int:
+    """A span of the detector's [s] in whole frames, at least one."""
+    return max(1, round(seconds * rate))
+
+
 def edge_frames(detector: StepDetector, rate: float) -> int:
     """How far a frame's signals reach in ``trajectories`` [frames]: the plausibility check's
     neighbours, a bridged gap and its two ends, half the smoothing window."""
@@ -174,7 +179,7 @@ def low_intervals(
     low = valid & (score < detector.threshold)
     edges = np.diff(np.concatenate(([0], low.view(np.int8), [0])))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    lookback = max(1, round(detector.lookback * rate))
+    lookback = _frames(detector.lookback, rate)
     # invalid frames before each frame: cumulative count tests a window in O(1)
     invalid_before = np.concatenate(([0], np.cumsum(~valid)))
     first = np.maximum(0, starts - lookback)
@@ -193,8 +198,7 @@ def step_frames(
     """The frame and the stepping leg (``cpg.LEFT`` / ``cpg.RIGHT``) of the step of each of the
     intervals ``starts``, ``ends`` (``low_intervals``), each with the end of the interval before
     it (0 for the first): the stepping foot is the one higher since then, within the lookback."""
-    lookback = max(1, round(detector.lookback * rate))
-    settle = max(1, round(detector.settle * rate))
+    lookback, settle = _frames(detector.lookback, rate), _frames(detector.settle, rate)
     frames = np.empty(len(starts), dtype=np.int64)
     legs = np.empty(len(starts), dtype=np.int64)
     for i, (start, end, previous_end) in enumerate(zip(starts, ends, previous_ends, strict=True)):
@@ -249,12 +253,11 @@ def scan(
             f"{source.source}: {n} frames is too short; step detection needs at least {window}"
         )
     edge = edge_frames(detector, rate)
-    reach_after = max(1, round(detector.settle * rate)) + max(
-        1, round(detector.footstep_window * rate)
-    )
-    margin = edge + max(max(1, round(detector.lookback * rate)), reach_after)
+    reach_after = _frames(detector.settle, rate) + _frames(detector.footstep_window, rate)
+    margin = edge + max(_frames(detector.lookback, rate), reach_after)
     score, height = np.empty(n), np.empty(n)
-    visible = implausible = np.zeros(len(groups), dtype=np.int64)
+    visible = np.zeros(len(groups), dtype=np.int64)
+    implausible = np.zeros(len(groups), dtype=np.int64)
     dropped, pieces = 0, []
     for a in range(0, n, chunk):
         b = min(n, a + chunk)
@@ -307,7 +310,7 @@ def footsteps(
 
     Poses are averaged over ``footstep_window`` from the step frame on (the feet are still then).
     """
-    half = max(1, round(detector.footstep_window * rate))
+    half = _frames(detector.footstep_window, rate)
     n = len(traj.time)
     window = np.clip(frames[:, None] + np.arange(half)[None, :], 0, n - 1)  # (k, w)
     feet = np.nanmean(traj.feet[window], axis=1)  # (k, 2, 3)

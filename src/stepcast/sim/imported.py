@@ -306,12 +306,13 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     _free_added_names(spec)
     model = compile_spec(spec, path)
     legs = resolve_legs(model, source.legs, path)
-    _hold_posture(spec, model, source.keyframe, {j for side in legs.joints for j in side}, path)
+    # servos: the model's own position actuator of each joint, else, on a leg, a new one
+    actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    leg_joints = {j for side in legs.joints for j in side}
+    _hold_posture(spec, model, actuators, source.keyframe, leg_joints, path)
     trunk = spec.body(legs.trunk)
     if not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in trunk.joints):
         trunk.add_freejoint()
-    # servos: the model's own position actuator of each leg joint, else a new one
-    actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
     joints_renamed: dict[str, str] = {}
     feet = []
     for leg_index, leg in enumerate(LEGS):
@@ -458,11 +459,17 @@ HOLD = "stepcast_hold:"
 
 
 def _hold_posture(
-    spec: mujoco.MjSpec, model: mujoco.MjModel, keyframe: str | None, legs: set[str], path: str
+    spec: mujoco.MjSpec,
+    model: mujoco.MjModel,
+    actuators: dict[str, mujoco.MjsActuator],
+    keyframe: str | None,
+    legs: set[str],
+    path: str,
 ) -> None:
     """Hold the joints that are not the legs' at the posture of ``keyframe`` (default ``home``
     where the model has it): their position servos' bias is set so that a set-point of 0 holds
-    it, and a numeric ``stepcast_hold:{joint}`` says where each starts (``hold_posture``)."""
+    it (``actuators``: the model's, by joint), and a numeric ``stepcast_hold:{joint}`` says
+    where each starts (``hold_posture``)."""
     keys = [mujoco.mj_id2name(model, _OBJ.mjOBJ_KEY, k) for k in range(model.nkey)]
     if keyframe is not None and keyframe not in keys:
         raise RobotFileError(
@@ -473,7 +480,6 @@ def _hold_posture(
     if name is None:
         return
     qpos = model.key_qpos[keys.index(name)]
-    actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
     for j in range(model.njnt):
         joint = mujoco.mj_id2name(model, _OBJ.mjOBJ_JOINT, j)
         if joint in legs or model.jnt_type[j] not in (
