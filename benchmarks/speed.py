@@ -91,3 +91,54 @@ def plan_speed(quick: bool) -> list[Row]:
             )
         )
     return rows
+
+
+@benchmark("leg_solver")
+def leg_solver(quick: bool) -> list[Row]:
+    """The Booster T1's joints through its own chain (inverse kinematics), per gait tick, against
+    the closed form on the same leg poses and against a whole simulated tick of the T1."""
+    from stepcast.gait.control import leg_poses
+    from stepcast.gait.leg_interface import leg_to_joints
+    from stepcast.robot.kinematics import joint_angles
+    from stepcast.sim.robots import SHARED_FOLDERS, load_robot
+    from stepcast.sim.simulator import simulate_session
+
+    path = next(
+        (
+            f / "data/booster-t1/t1.xml"
+            for f in SHARED_FOLDERS
+            if (f / "data/booster-t1/t1.xml").is_file()
+        ),
+        None,
+    )
+    if path is None:
+        return [Row("leg solver (T1)", "not measured: ../shared/data/booster-t1/t1.xml not found")]
+    t1 = load_robot(str(path))
+    gait, dims = t1.gait, t1.dimensions
+    repeats = 3 if quick else 15
+    rng = np.random.default_rng(0)
+    ticks = 100  # one second of a schedule, as the session plans it
+    g = rng.uniform(-1, 1, (ticks, 3))
+    phi = np.linspace(-math.pi, math.pi, ticks)
+    poses = leg_poses(g, phi, gait, 1.0)
+    batch = median_seconds(lambda: joint_angles(poses, gait.thigh_shank_ratio, dims), repeats)
+    closed = median_seconds(lambda: leg_to_joints(poses, gait.thigh_shank_ratio), repeats)
+    one = median_seconds(
+        lambda: joint_angles(poses[:1], gait.thigh_shank_ratio, dims), 10 * repeats
+    )
+    seconds = 2.0 if quick else 10.0
+    n = round(seconds / 0.01)
+    start = time.perf_counter()
+    simulate_session(t1, np.zeros((n, 3)))
+    tick = (time.perf_counter() - start) / n
+    per_tick = batch / ticks
+    return [
+        Row(
+            "leg solver (T1, inverse kinematics), per gait tick",
+            f"{1e6 * per_tick:.0f} us in a 1-s schedule, {1e6 * one:.0f} us one tick alone; closed "
+            f"form {1e6 * closed / ticks:.1f} us; a whole simulated T1 tick {1e6 * tick:.0f} us "
+            f"({per_tick / tick:.2f} x of it, medians)",
+            {"solver_tick_s": per_tick, "solver_one_s": one, "closed_tick_s": closed / ticks,
+             "sim_tick_s": tick},
+        )
+    ]  # fmt: skip

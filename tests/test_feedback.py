@@ -131,7 +131,7 @@ def test_the_command_envelope_scales_combined_commands_down_to_its_l1_limit(rng)
     # the gait walks the enveloped command, and the session logs that one, not the one asked for
     gait = GaitConfig().with_feedback()
     wanted = np.tile([1.0, -0.8, 0.9], (300, 1))
-    command, _, _ = gait_schedule(wanted, gait, SIM)
+    command, _, _, _ = gait_schedule(wanted, gait, SIM)
     assert np.abs(command).sum(axis=1).max() == pytest.approx(1.5, rel=1e-12)
     np.testing.assert_allclose(command[-1], np.array([1.0, -0.8, 0.9]) * 1.5 / 2.7, rtol=1e-12)
 

@@ -15,22 +15,34 @@ from stepcast.errors import ModelNameError, RobotFileError
 from stepcast.gait.cpg import LEGS
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.individuals import Individual
-from stepcast.robot.kinematics import feet_forward_kinematics
+from stepcast.robot.kinematics import feet_forward_kinematics, solved_legs
 from stepcast.robot.leg_map import guess_leg_joints
 from stepcast.robot.skeleton import Skeleton
 from stepcast.sim.imported import REP_AXES, normalized_spec
 from stepcast.sim.mjcf import ModelIndex, joint_name, load_model
-from stepcast.sim.robots import OP3_FILE, find_op3, load_robot, op3_available
+from stepcast.sim.robots import OP3_FILE, SHARED_FOLDERS, find_op3, load_robot, op3_available
 
 BIPED = Path(__file__).parent / "data" / "biped.xml"
 needs_op3 = pytest.mark.skipif(not op3_available(), reason="the OP3's op3.xml is not found")
+#: The Booster T1's published model (MuJoCo Menagerie), hips pitch -> roll -> yaw, a waist
+T1 = next(
+    (
+        f / "data" / "booster-t1" / "t1.xml"
+        for f in SHARED_FOLDERS
+        if (f / "data/booster-t1/t1.xml").is_file()
+    ),
+    None,
+)
+needs_t1 = pytest.mark.skipif(T1 is None, reason="the Booster T1's t1.xml is not found")
 
 
 def robot(name: str) -> Individual:
-    return load_robot(str(BIPED) if name == "biped" else name)
+    return load_robot({"biped": str(BIPED), "t1": str(T1)}.get(name, name))
 
 
-@pytest.mark.parametrize("name", ["biped", pytest.param("op3", marks=needs_op3)])
+@pytest.mark.parametrize(
+    "name", ["biped", pytest.param("op3", marks=needs_op3), pytest.param("t1", marks=needs_t1)]
+)
 def test_skeleton_forward_kinematics_matches_mujoco_to_1e9(name, rng):
     individual = robot(name)
     assert isinstance(individual.dimensions, Skeleton)
@@ -56,7 +68,9 @@ def test_skeleton_forward_kinematics_matches_mujoco_to_1e9(name, rng):
             np.testing.assert_allclose(R_fk[k, leg], R, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", ["biped", pytest.param("op3", marks=needs_op3)])
+@pytest.mark.parametrize(
+    "name", ["biped", pytest.param("op3", marks=needs_op3), pytest.param("t1", marks=needs_t1)]
+)
 def test_leg_joints_turn_the_way_the_leg_interface_says(name):
     """After the import every leg joint's axis, in the trunk frame, is the REP-103 axis."""
     model = load_model(robot(name))
@@ -68,7 +82,9 @@ def test_leg_joints_turn_the_way_the_leg_interface_says(name):
         for joint in JOINT_NAMES:
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint_name(leg, joint))
             axis = R_world_trunk.T @ data.xaxis[j]
-            np.testing.assert_allclose(axis, REP_AXES[joint], atol=0.04)  # biped: a 2-deg plate
+            np.testing.assert_allclose(
+                axis, REP_AXES[JOINT_NAMES.index(joint)], atol=0.04
+            )  # biped: a 2-deg plate
 
 
 @needs_op3
@@ -100,6 +116,69 @@ def test_op3_segments_and_soles_are_the_published_model():
     np.testing.assert_allclose(skeleton.legs[0].sole_pos, [0.024, 0.0125, -0.0305], atol=1e-12)
     np.testing.assert_allclose(skeleton.legs[1].sole_pos, [0.024, -0.0125, -0.0305], atol=1e-12)
     assert (skeleton.foot_length, skeleton.foot_width) == pytest.approx((0.127, 0.078))
+
+
+T1_LEGS = {
+    leg: [
+        f"{leg.title()}_{j}"
+        for j in ("Hip_Pitch", "Hip_Roll", "Hip_Yaw", "Knee_Pitch", "Ankle_Pitch", "Ankle_Roll")
+    ]
+    for leg in LEGS
+}
+
+
+@needs_t1
+def test_the_t1_loads_in_its_own_joint_order_with_its_waist_held():
+    """Issue 28: the T1's hips go pitch -> roll -> yaw. Found by itself and from a leg map
+    listing its joints in its own order, the legs are the same; the trunk is the body above the
+    waist; the leg map in the closed form's order is refused, in one line."""
+    from stepcast.robot.leg_map import LegMap
+    from stepcast.sim.imported import source_of
+
+    by_itself = normalized_spec(source_of(T1))[1]
+    given = normalized_spec(
+        source_of(T1, LegMap(joints=(tuple(T1_LEGS["left"]), tuple(T1_LEGS["right"]))))
+    )[1]
+    assert by_itself == given
+    assert given.trunk == "Trunk" and given.order == ((2, 1, 0, 3, 4, 5),) * 2
+    assert given.joints[0][:3] == ("Left_Hip_Yaw", "Left_Hip_Roll", "Left_Hip_Pitch")
+    individual = robot("t1")
+    assert solved_legs(individual.dimensions) == (0, 1)  # no closed form for this hip
+    model = load_model(individual)
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "Waist") >= 0  # held, not a leg
+    interface_order = [T1_LEGS["left"][k] for k in (2, 1, 0, 3, 4, 5)]
+    with pytest.raises(RobotFileError, match="not one chain from hip to ankle in the order"):
+        normalized_spec(
+            source_of(T1, LegMap(joints=(tuple(interface_order), tuple(T1_LEGS["right"]))))
+        )
+
+
+@needs_t1
+def test_a_pure_leg_yaw_on_the_t1_yaws_the_sole_and_moves_nothing_else():
+    """Through the T1's own chain the leg interface's yaw turns the sole about the vertical
+    through the hip, at full turn and beyond; the closed form's joints tilt it (issue 28: 3.8 deg)."""
+    from stepcast.gait.leg_interface import leg_to_joints
+    from stepcast.geometry import rot_z
+    from stepcast.robot.kinematics import joint_angles
+    from stepcast.robot.skeleton import _zero_pose
+
+    individual = robot("t1")
+    dims = individual.dimensions
+    pose = np.array([0.0, -0.05, 0.0, 0.0, -0.05, 0.1])  # bent knees, leaning: as it stands
+    yaws = np.linspace(-0.5, 0.5, 11)
+    poses = np.broadcast_to(pose, (11, 2, 6)).copy()
+    poses[..., 2] = yaws[:, None]
+    joints, unreachable = joint_angles(poses, individual.gait.thigh_shank_ratio, dims)
+    assert not unreachable.any()
+    p, R = feet_forward_kinematics(joints, dims)
+    for leg in range(2):
+        hip = _zero_pose(dims.legs[leg])[2][2]
+        for k, yaw in enumerate(yaws):
+            np.testing.assert_allclose(p[k, leg] - hip, rot_z(yaw) @ (p[5, leg] - hip), atol=1e-6)
+            np.testing.assert_allclose(R[k, leg], rot_z(yaw) @ R[5, leg], atol=1e-6)
+    _, R_cf = feet_forward_kinematics(leg_to_joints(poses, individual.gait.thigh_shank_ratio), dims)
+    tilt = np.degrees(np.arccos(np.clip(R_cf[..., 2, 2], -1, 1)))
+    assert tilt.max() > 1.0  # what the solver corrects
 
 
 def test_guessing_needs_exactly_one_joint_per_name():
@@ -190,6 +269,11 @@ NO_LEGS = """<mujoco><worldbody><body name="torso" pos="0 0 1"><freejoint/>
         ("unknown joint", "names joint 'l_hip_yawn'.*its joints are: .*left_hip_yaw"),
         ("does not compile", "does not compile"),
         ("does not parse", "does not parse"),
+        (
+            "joint between",
+            "joint 'left_thigh_twist' lies between the left leg's 'left_hip_pitch' "
+            "and 'left_knee' but is not in the leg map",
+        ),
     ],
 )
 def test_bad_model_files_give_one_line_exit_2_and_write_nothing(tmp_path, capsys, case, message):
@@ -212,6 +296,12 @@ def test_bad_model_files_give_one_line_exit_2_and_write_nothing(tmp_path, capsys
             'size="0.055 0.03 0.004"/>', 'size="0.055 0.03 0.004" material="none"/>'
         )
         spec = str(_write(tmp_path, "broken.xml", text))
+    elif case == "joint between":  # a seventh joint in the left thigh
+        text = BIPED.read_text().replace(
+            '<body name="L_knee" pos="0 0 -0.08">',
+            '<joint name="left_thigh_twist" axis="0 0 1"/><body name="L_knee" pos="0 0 -0.08">',
+        )
+        spec = str(_write(tmp_path, "seven.xml", text))
     else:
         spec = str(_write(tmp_path, "cut.xml", BIPED.read_text()[:500]))
     out = tmp_path / "out"
@@ -264,7 +354,7 @@ def test_op3_variants_and_a_missing_model_file(monkeypatch, tmp_path):
 
     with pytest.raises(UnknownRobotError, match="valid OP3s: op3, op3:worn, op3:random:SEED"):
         load_robot("op3:shiny")
-    monkeypatch.setattr(robots, "_CANDIDATE_FOLDERS", ())
+    monkeypatch.setattr(robots, "SHARED_FOLDERS", ())
     monkeypatch.delenv("STEPCAST_OP3_MJCF", raising=False)
     monkeypatch.setitem(__import__("sys").modules, "robot_descriptions", None)
     with pytest.raises(robots.ModelNotFoundError, match="STEPCAST_OP3_MJCF"):
@@ -315,7 +405,9 @@ def test_a_leg_map_sign_against_the_models_axis_is_refused():
     _, found = normalized_spec(source_of(BIPED, LegMap(joints=joints)))
     assert found.signs[0] == (-1, 1, -1, 1, 1, -1)  # tests/data/biped.xml's left leg
     wrong = ((1, *found.signs[0][1:]), found.signs[1])
-    with pytest.raises(RobotFileError, match="left leg's hip_yaw the sign \\+1, but its axis"):
+    with pytest.raises(
+        RobotFileError, match="left leg's hip_yaw \\('left_hip_yaw'\\) the sign \\+1, but its axis"
+    ):
         normalized_spec(source_of(BIPED, LegMap(joints=joints, signs=wrong)))
 
 
@@ -370,10 +462,17 @@ _RIGHT = [f'"{joint_name("right", j)}"' for j in JOINT_NAMES]
             "[mjcf.legs.right]\njoints = [{right}]",
             r"trunk = 3; valid: a body's name",
         ),
+        (
+            'file = "{biped}"\n[mjcf.legs.left]\njoints = [{left5}]\n[mjcf.legs.right]\n'
+            "joints = [{right}]",
+            r"the left leg needs 6 joint names, from the hip down.*; got \[.*\] \(5\)",
+        ),
     ],
 )
 def test_bad_values_in_a_robot_files_mjcf_table_are_one_line(tmp_path, capsys, mjcf, message):
-    text = mjcf.format(biped=BIPED, left=", ".join(_LEFT), right=", ".join(_RIGHT))
+    text = mjcf.format(
+        biped=BIPED, left=", ".join(_LEFT), left5=", ".join(_LEFT[:5]), right=", ".join(_RIGHT)
+    )
     robot = _write(tmp_path, "robot.toml", f"[mjcf]\n{text}\n")
     out = tmp_path / "out"
     code = main(["walk", "--robot", str(robot), "--minutes", "0.1", "--out", str(out)])

@@ -245,9 +245,10 @@ def _walk(args: argparse.Namespace) -> str:
     with Progress(f"walking {individual.name}") as progress:
         s = walk_session(individual, args.minutes, args.seed, args.out, sim, None,
                          progress.update, capture, args.bag, args.bag_clock_offset)  # fmt: skip
+    unreachable = f", {s.unreachable_ticks} ticks out of reach" if s.unreachable_ticks else ""
     return (
         f"{s.robot} seed {s.seed}: {s.simulated_seconds:.0f} s walked, {s.steps} steps, "
-        f"{s.falls} falls, {s.stumbles} stumbles, {s.distance:.1f} m -> {args.out}"
+        f"{s.falls} falls, {s.stumbles} stumbles{unreachable}, {s.distance:.1f} m -> {args.out}"
     )
 
 

@@ -7,7 +7,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from stepcast.gait.control import GaitConfig, exchange_leg_poses, validate_command
 from stepcast.gait.cpg import LEFT, RIGHT
-from stepcast.gait.leg_interface import leg_to_joints
 from stepcast.geometry import rot_y, yaw_of
 from stepcast.predict.base import (
     EITHER,
@@ -17,7 +16,7 @@ from stepcast.predict.base import (
     unmirror,
 )
 from stepcast.robot.dimensions import NOMINAL
-from stepcast.robot.kinematics import BodyPlan, feet_forward_kinematics
+from stepcast.robot.kinematics import BodyPlan, feet_forward_kinematics, joint_angles
 from stepcast.robot.markers import foot_centroid_offset
 
 
@@ -43,9 +42,8 @@ class KinematicPredictor(StepTransformMixin):
         leg = leg_indices(leg).reshape(-1)
         m = mirror_command(g, leg)
         poses = exchange_leg_poses(m, np.full(len(g), LEFT), self.gait)
-        p_sole, R_sole = feet_forward_kinematics(
-            leg_to_joints(poses, self.gait.thigh_shank_ratio), self.dims
-        )
+        joints, _ = joint_angles(poses, self.gait.thigh_shank_ratio, self.dims)
+        p_sole, R_sole = feet_forward_kinematics(joints, self.dims)
         level = rot_y(self.gait.trunk_lean)  # trunk frame -> level frame with the trunk's heading
         points = p_sole + np.einsum("nkij,kj->nki", R_sole, self._offsets)
         points = np.einsum("ij,nkj->nki", level, points)

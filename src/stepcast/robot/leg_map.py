@@ -1,10 +1,11 @@
 """Which joints of a robot's MJCF model are its legs: the leg map of an imported robot.
 
-A leg map names, per leg (``cpg.LEGS`` order), the six joints in ``leg_interface.JOINT_NAMES``
-order (hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll), each joint's axis sign (+1
-where a positive angle of the model's joint is a positive angle of ``leg_interface``, -1 where its
-axis points the other way), the trunk body, the head body (for the head's markers) and the sole
-geoms. Signs, trunk, head and soles may be left out: ``stepcast.sim.imported`` then finds them
+A leg map names, per leg (``cpg.LEGS`` order), the six joints down the chain from the hip: the
+hip's yaw, roll and pitch in the model's own order (yaw -> roll -> pitch on the OP3, pitch ->
+roll -> yaw on the Booster T1; which is which comes from the axes), then knee, ankle pitch, ankle
+roll; each joint's axis sign in that order (+1 where a positive angle of the model's joint is a
+positive angle of ``leg_interface``, -1 where its axis points the other way), the trunk body, the
+head body (for the head's markers) and the sole geoms. Signs, trunk, head and soles may be left out: ``stepcast.sim.imported`` then finds them
 from the model (axes, tree, the foot's collision boxes). ``guess_leg_joints`` finds the joints of
 common naming schemes (the ROBOTIS OP3's ``l_hip_yaw`` ... ``r_ank_roll``, ``left_knee``...).
 
@@ -44,7 +45,7 @@ _SIDES = {"left": ("l", "left"), "right": ("r", "right")}
 class LegMap:
     """The legs of an MJCF robot; names are the model's own."""
 
-    joints: tuple[tuple[str, ...], tuple[str, ...]]  # per leg, JOINT_NAMES order
+    joints: tuple[tuple[str, ...], tuple[str, ...]]  # per leg, down the chain from the hip
     signs: tuple[tuple[int, ...], tuple[int, ...]] | None = None  # None: from the model's axes
     trunk: str | None = None  # None: the body the two legs hang from
     head: str | None = None  # None: the deepest body whose name has "head"; else the trunk
@@ -54,8 +55,9 @@ class LegMap:
         for leg, names in zip(LEGS, self.joints, strict=True):
             if len(names) != 6 or not all(isinstance(n, str) and n for n in names):
                 raise InvalidConfigError(
-                    f"leg map: the {leg} leg needs 6 joint names ({', '.join(JOINT_NAMES)}); "
-                    f"got {list(names)}"
+                    f"leg map: the {leg} leg needs 6 joint names, from the hip down (the hip's "
+                    f"yaw, roll and pitch in any order, then knee, ankle pitch, ankle roll); got "
+                    f"{list(names)} ({len(names)})"
                 )
         if self.signs is not None:
             for leg, signs in zip(LEGS, self.signs, strict=True):
@@ -86,7 +88,8 @@ class LegMap:
 
 
 def guess_leg_joints(joint_names: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
-    """The two legs' joints among ``joint_names`` by common naming schemes, or None."""
+    """The two legs' joints among ``joint_names`` by common naming schemes, in
+    ``JOINT_NAMES`` order (the importer puts them in chain order), or None."""
     legs = []
     for leg in LEGS:
         found = []

@@ -36,20 +36,11 @@ from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.individuals import Individual
 from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels, placed_marker_positions
-from stepcast.robot.skeleton import LegChain, Skeleton
+from stepcast.robot.skeleton import REP_AXES, LegChain, Skeleton
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
 log = logging.getLogger("stepcast")
 
-#: Each leg joint's axis in the trunk frame for a positive ``leg_interface`` angle (REP-103).
-REP_AXES = {
-    "hip_yaw": (0.0, 0.0, 1.0),
-    "hip_roll": (1.0, 0.0, 0.0),
-    "hip_pitch": (0.0, 1.0, 0.0),
-    "knee": (0.0, 1.0, 0.0),
-    "ankle_pitch": (0.0, 1.0, 0.0),
-    "ankle_roll": (1.0, 0.0, 0.0),
-}
 _HINGE = mujoco.mjtJoint.mjJNT_HINGE
 #: Where the head's markers go on a robot without a head body: above the trunk's origin [m].
 HEADLESS_CENTER = np.array([0.0, 0.0, 0.15])
@@ -132,11 +123,13 @@ def compile_spec(spec: mujoco.MjSpec, path: str) -> mujoco.MjModel:
 
 @dataclass(frozen=True)
 class _Legs:
-    """The leg map resolved against one model: names, signs, trunk, head, and (once
-    ``normalized_spec`` has measured them) the soles' length and width [m]."""
+    """The leg map resolved against one model: joint names and signs in ``JOINT_NAMES`` order,
+    each leg's chain order (``LegChain.order``), trunk, head, and (once ``normalized_spec`` has
+    measured them) the soles' length and width [m]."""
 
     joints: tuple[tuple[str, ...], tuple[str, ...]]
     signs: tuple[tuple[int, ...], tuple[int, ...]]
+    order: tuple[tuple[int, ...], tuple[int, ...]]
     trunk: str
     head: str | None
     foot_size: tuple[float, float] = (0.0, 0.0)
@@ -146,12 +139,24 @@ def _joint_names(model: mujoco.MjModel) -> list[str]:
     return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) or "" for i in range(model.njnt)]
 
 
+def _depth(model: mujoco.MjModel, body: int) -> int:
+    depth = 0
+    while body > 0:
+        body, depth = int(model.body_parentid[body]), depth + 1
+    return depth
+
+
 def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs:
     """Check the leg map against the compiled model; fill in what it leaves out.
+
+    A leg map lists each leg's joints down the chain, from the hip to the ankle roll; joints
+    guessed by name are put in that order. Which hip joint is the yaw, the roll and the pitch
+    comes from its axis.
 
     Long on purpose: one check per rule of a leg map, each with its own one-line error.
     """
     names = _joint_names(model)
+    obj = mujoco.mjtObj
     if legs is None:
         guessed = guess_leg_joints([n for n in names if n])
         if guessed is None:
@@ -161,12 +166,17 @@ def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs
                 f"{', '.join(n for n in names if n) or 'none'}; name them in a leg map "
                 "(docs/robot-file.md)"
             )
-        legs = LegMap(joints=guessed)
+        depth = {
+            n: _depth(model, int(model.jnt_bodyid[mujoco.mj_name2id(model, obj.mjOBJ_JOINT, n)]))
+            for side in guessed
+            for n in side
+        }
+        legs = LegMap(joints=tuple(tuple(sorted(side, key=depth.get)) for side in guessed))  # type: ignore[arg-type]
     ids = []
     for leg, joints in zip(LEGS, legs.joints, strict=True):
         row = []
         for joint in joints:
-            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+            j = mujoco.mj_name2id(model, obj.mjOBJ_JOINT, joint)
             if j < 0:
                 raise ModelNameError(
                     f"the leg map's {leg} leg names joint {joint!r}, which MJCF model {path!r} "
@@ -177,51 +187,108 @@ def resolve_legs(model: mujoco.MjModel, legs: LegMap | None, path: str) -> _Legs
             row.append(j)
         ids.append(row)
     bodies = [[int(model.jnt_bodyid[j]) for j in row] for row in ids]
-    for leg, row in zip(LEGS, bodies, strict=True):
-        for a, b in itertools.pairwise(row):
-            if not _is_ancestor(model, a, b):
+    for leg, row, joints in zip(LEGS, ids, legs.joints, strict=True):
+        for (upper, a), (lower, b) in itertools.pairwise(zip(joints, row, strict=True)):
+            a_body, b_body = int(model.jnt_bodyid[a]), int(model.jnt_bodyid[b])
+            # a body may carry two leg joints (MuJoCo turns them in the order they are listed)
+            if not (_is_ancestor(model, a_body, b_body) and (a_body != b_body or a < b)):
                 raise RobotFileError(
                     f"MJCF model {path!r}: the {leg} leg's joints are not one chain from hip to "
-                    "ankle in the leg map's order (hip yaw, hip roll, hip pitch, knee, ankle "
-                    "pitch, ankle roll)"
+                    f"ankle in the order the leg map lists them ({', '.join(joints)}); list them "
+                    "from the hip down"
                 )
-    hips = [int(model.body_parentid[row[0]]) for row in bodies]
-    trunk = legs.trunk or mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, hips[0])
-    trunk_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, trunk or "")
-    if trunk_id < 0 or not all(_is_ancestor(model, trunk_id, h) for h in hips):
-        raise RobotFileError(f"MJCF model {path!r}: no trunk body that both legs hang from")
-    if model.body_parentid[trunk_id] != 0:
-        raise RobotFileError(
-            f"MJCF model {path!r}: the trunk {trunk!r} must be a child of the world (it carries "
-            "the free joint)"
-        )
+            between = [
+                n for body in _path(model, a_body, b_body)[:-1] for n in _body_joints(model, body)
+            ]
+            if between:
+                raise RobotFileError(
+                    f"MJCF model {path!r}: joint {between[0]!r} lies between the {leg} leg's "
+                    f"{upper!r} and {lower!r} but is not in the leg map; a leg is the six joints "
+                    "from hip to ankle, none left out"
+                )
+    trunk_id = _trunk(model, legs.trunk, [row[0] for row in bodies], path)
+    trunk = mujoco.mj_id2name(model, obj.mjOBJ_BODY, trunk_id)
     head = legs.head
     if head is None:
         heads = [
             b
             for b in range(1, model.nbody)
-            if "head" in (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").lower()
+            if "head" in (mujoco.mj_id2name(model, obj.mjOBJ_BODY, b) or "").lower()
         ]
         if heads:
-            head = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, heads[-1])
-    elif mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, head) < 0:
+            head = mujoco.mj_id2name(model, obj.mjOBJ_BODY, heads[-1])
+    elif mujoco.mj_name2id(model, obj.mjOBJ_BODY, head) < 0:
         raise ModelNameError(f"the leg map names head body {head!r}, which {path!r} lacks")
-    signs = _axis_signs(model, ids, trunk_id)
+    order, signs = _axis_roles(model, ids, trunk_id)
     if legs.signs is not None and tuple(map(tuple, legs.signs)) != signs:
-        leg, joint = next(
-            (leg, joint)
-            for leg, given, found in zip(LEGS, legs.signs, signs, strict=True)
-            for joint, a, b in zip(JOINT_NAMES, given, found, strict=True)
-            if a != b
-        )
-        i = LEGS.index(leg)
+        i, k = next(
+            (i, k)
+            for i in range(2)
+            for k in range(6)
+            if legs.signs[i][k] != signs[i][k]
+        )  # fmt: skip
         raise RobotFileError(
-            f"the leg map gives the {leg} leg's {joint} the sign "
-            f"{legs.signs[i][JOINT_NAMES.index(joint)]:+d}, but its axis in {path!r} points the "
-            f"other way (sign {signs[i][JOINT_NAMES.index(joint)]:+d}); fix the sign or leave the "
-            "signs out"
+            f"the leg map gives the {LEGS[i]} leg's {JOINT_NAMES[order[i][k]]} "
+            f"({legs.joints[i][k]!r}) the sign {legs.signs[i][k]:+d}, but its axis in {path!r} "
+            f"points the other way (sign {signs[i][k]:+d}); fix the sign or leave the signs out"
         )
-    return _Legs(joints=legs.joints, signs=signs, trunk=str(trunk), head=head)
+    # names and signs in JOINT_NAMES order; the chain's order kept beside them
+    by_role = [sorted(range(6), key=lambda k, i=i: order[i][k]) for i in range(2)]
+    return _Legs(
+        joints=tuple(tuple(legs.joints[i][k] for k in by_role[i]) for i in range(2)),  # type: ignore[arg-type]
+        signs=tuple(tuple(signs[i][k] for k in by_role[i]) for i in range(2)),  # type: ignore[arg-type]
+        order=(order[0], order[1]),
+        trunk=str(trunk),
+        head=head,
+    )
+
+
+def _path(model: mujoco.MjModel, a: int, b: int) -> list[int]:
+    """The bodies below ``a`` down to ``b`` (``b`` last); ``a`` must be above ``b``."""
+    path = []
+    while b != a:
+        path.append(b)
+        b = int(model.body_parentid[b])
+    return path[::-1]
+
+
+def _body_joints(model: mujoco.MjModel, body: int) -> list[str]:
+    first = int(model.body_jntadr[body])
+    return [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+        for j in range(first, first + int(model.body_jntnum[body]))
+    ] if first >= 0 else []  # fmt: skip
+
+
+def _trunk(model: mujoco.MjModel, named: str | None, hips: list[int], path: str) -> int:
+    """The trunk: the body the robot file names, else the body both legs hang from once the
+    joints above them (a waist) are held: the lowest common ancestor of the two hips, and up
+    from it past every body with a joint, to a child of the world."""
+    if named is not None:
+        trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, named)
+        if trunk < 0 or not all(_is_ancestor(model, trunk, h) and trunk != h for h in hips):
+            raise RobotFileError(
+                f"MJCF model {path!r}: the leg map's trunk {named!r} is not a body both legs "
+                "hang from"
+            )
+    else:
+        trunk = int(model.body_parentid[hips[0]])
+        while not _is_ancestor(model, trunk, hips[1]):
+            trunk = int(model.body_parentid[trunk])
+        while trunk > 0 and model.body_parentid[trunk] != 0 and any(
+            model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE
+            for j in range(model.body_jntadr[trunk], model.body_jntadr[trunk] + model.body_jntnum[trunk])
+        ):  # fmt: skip
+            trunk = int(model.body_parentid[trunk])
+        if trunk <= 0:
+            raise RobotFileError(f"MJCF model {path!r}: no trunk body that both legs hang from")
+    if model.body_parentid[trunk] != 0:
+        raise RobotFileError(
+            f"MJCF model {path!r}: the trunk "
+            f"{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, trunk)!r} must be a child of "
+            "the world (it carries the free joint)"
+        )
+    return trunk
 
 
 def _is_ancestor(model: mujoco.MjModel, a: int, b: int) -> bool:
@@ -233,29 +300,40 @@ def _is_ancestor(model: mujoco.MjModel, a: int, b: int) -> bool:
     return a == b
 
 
-def _axis_signs(
+def _axis_roles(
     model: mujoco.MjModel, ids: list[list[int]], trunk: int
-) -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """+1 where a joint's axis, in the trunk frame at the model's zero pose, points like
-    ``REP_AXES``; -1 where it points the other way."""
+) -> tuple[tuple[tuple[int, ...], ...], tuple[tuple[int, ...], ...]]:
+    """Per leg, the ``JOINT_NAMES`` index of each joint down the chain (the hip's three by
+    their axes: the trunk's z is the yaw, x the roll, y the pitch; then knee, ankle pitch, ankle
+    roll) and its sign: +1 where its axis, in the trunk frame at the model's zero pose, points
+    like ``REP_AXES``, -1 where it points the other way."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     R_world_trunk = data.xmat[trunk].reshape(3, 3)
-    signs = []
+    orders, signs = [], []
     for leg, row in zip(LEGS, ids, strict=True):
+        axes = [R_world_trunk.T @ data.xaxis[j] for j in row]
+        hip = [int(np.argmax(np.abs(REP_AXES[:3] @ axis))) for axis in axes[:3]]
+        if sorted(hip) != [0, 1, 2]:
+            raise RobotFileError(
+                f"the {leg} leg's hip joints ({', '.join(_joint_names(model)[j] for j in row[:3])}) "
+                f"have axes {[np.round(a, 3).tolist() for a in axes[:3]]} in the trunk frame; "
+                "stepcast needs one along each of the trunk's z (yaw), x (roll) and y (pitch)"
+            )
+        order = (*hip, 3, 4, 5)
         leg_signs = []
-        for joint, j in zip(JOINT_NAMES, row, strict=True):
-            axis_trunk = R_world_trunk.T @ data.xaxis[j]
-            dot = float(axis_trunk @ np.asarray(REP_AXES[joint]))
+        for role, axis in zip(order, axes, strict=True):
+            dot = float(axis @ REP_AXES[role])
             if abs(dot) < 0.9:
                 raise RobotFileError(
-                    f"the {leg} leg's {joint} axis points along {np.round(axis_trunk, 3).tolist()} "
-                    f"in the trunk frame; stepcast's leg interface needs it along "
-                    f"{list(REP_AXES[joint])} (either way)"
+                    f"the {leg} leg's {JOINT_NAMES[role]} axis points along "
+                    f"{np.round(axis, 3).tolist()} in the trunk frame; stepcast's leg interface "
+                    f"needs it along {REP_AXES[role].tolist()} (either way, within 25 deg)"
                 )
             leg_signs.append(1 if dot > 0 else -1)
+        orders.append(order)
         signs.append(tuple(leg_signs))
-    return signs[0], signs[1]
+    return (orders[0], orders[1]), (signs[0], signs[1])
 
 
 def _sole_box(spec: mujoco.MjSpec, body: mujoco.MjsBody, names: tuple[str, ...], path: str):
@@ -723,30 +801,36 @@ def skeleton_of(source: MjcfSource) -> Skeleton:
     spec, legs = normalized_spec(source)
     model = compile_spec(spec, source.path)
     data = mujoco.MjData(model)
+    hold_posture(model, data.qpos)  # a waist between the trunk and the hips: at its posture
     mujoco.mj_kinematics(model, data)
     obj = mujoco.mjtObj
     chains, lengths = [], []
-    for leg in LEGS:
+    for leg, order in zip(LEGS, legs.order, strict=True):
         ids = [mujoco.mj_name2id(model, obj.mjOBJ_JOINT, joint_name(leg, j)) for j in JOINT_NAMES]
-        bodies = [int(model.jnt_bodyid[j]) for j in ids]
+        down = [ids[role] for role in order]  # the joints down the chain
         previous = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "trunk")
         body_pos, body_quat = [], []
-        for b in bodies:
-            pos, quat = _relative_frame(model, previous, b)
+        for k, j in enumerate(down):
+            b = int(model.jnt_bodyid[j])
+            if k and b == previous:  # a second joint in the same body: no frame between them
+                pos, quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)
+            else:
+                pos, quat = _relative_frame(model, data.qpos, previous, b)
             body_pos.append(pos)
             body_quat.append(quat)
             previous = b
         sole = mujoco.mj_name2id(model, obj.mjOBJ_SITE, f"{leg}_sole")
-        if model.site_bodyid[sole] != bodies[-1]:
+        if model.site_bodyid[sole] != model.jnt_bodyid[down[-1]]:
             raise RobotFileError("the sole site must sit on the ankle roll body")
         chains.append(
             LegChain(
                 body_pos=tuple(body_pos),
                 body_quat=tuple(body_quat),
-                joint_pos=tuple(tuple(model.jnt_pos[j]) for j in ids),
-                joint_axis=tuple(tuple(model.jnt_axis[j]) for j in ids),
+                joint_pos=tuple(tuple(model.jnt_pos[j]) for j in down),
+                joint_axis=tuple(tuple(model.jnt_axis[j]) for j in down),
                 sole_pos=tuple(model.site_pos[sole]),
                 sole_quat=tuple(model.site_quat[sole]),
+                order=order,
             )
         )
         anchors = data.xanchor[ids]
@@ -768,9 +852,9 @@ def skeleton_of(source: MjcfSource) -> Skeleton:
     )
 
 
-def _relative_frame(model: mujoco.MjModel, a: int, b: int):
-    """Body ``b``'s frame in body ``a``'s, composed through the bodies between them (whose
-    joints, if any, are at their zero)."""
+def _relative_frame(model: mujoco.MjModel, qpos: np.ndarray, a: int, b: int):
+    """Body ``b``'s frame in body ``a``'s, composed through the bodies between them; their
+    joints (a waist's, held) at their angle in ``qpos``, ``b``'s own at its zero."""
     path = []
     while b != a:
         if b <= 0:
@@ -778,13 +862,26 @@ def _relative_frame(model: mujoco.MjModel, a: int, b: int):
         path.append(b)
         b = int(model.body_parentid[b])
     pos, quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
-    for body in reversed(path):
+    for i, body in enumerate(reversed(path)):
         moved = np.empty(3)
         mujoco.mju_rotVecQuat(moved, model.body_pos[body], quat)
         pos = pos + moved
         composed = np.empty(4)
         mujoco.mju_mulQuat(composed, quat, model.body_quat[body])
         quat = composed
+        first = int(model.body_jntadr[body])
+        for j in range(first, first + int(model.body_jntnum[body])) if i < len(path) - 1 else ():
+            angle = float(qpos[model.jnt_qposadr[j]])
+            if model.jnt_type[j] != _HINGE or angle == 0.0:
+                continue
+            anchor, turn = np.empty(3), np.empty(4)
+            mujoco.mju_rotVecQuat(anchor, model.jnt_pos[j], quat)
+            mujoco.mju_axisAngle2Quat(turn, model.jnt_axis[j], angle)
+            mujoco.mju_mulQuat(composed, quat, turn)
+            quat = composed.copy()
+            back = np.empty(3)
+            mujoco.mju_rotVecQuat(back, model.jnt_pos[j], quat)
+            pos = pos + anchor - back
     return tuple(pos), tuple(quat)
 
 

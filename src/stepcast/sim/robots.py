@@ -53,7 +53,7 @@ class ModelNotFoundError(RobotFileError):
 
 #: Where ``shared/data/robotis-op3/op3.xml`` may lie: beside the working directory, beside the
 #: checkout, in the checkout.
-_CANDIDATE_FOLDERS = (
+SHARED_FOLDERS = (
     Path("..") / "shared",
     Path(__file__).resolve().parents[4] / "shared",
     Path(__file__).resolve().parents[3] / "shared",
@@ -65,7 +65,7 @@ def find_op3() -> Path:
     candidates = []
     if os.environ.get("STEPCAST_OP3_MJCF"):
         candidates.append(Path(os.environ["STEPCAST_OP3_MJCF"]))
-    candidates += [f / "data" / "robotis-op3" / "op3.xml" for f in _CANDIDATE_FOLDERS]
+    candidates += [f / "data" / "robotis-op3" / "op3.xml" for f in SHARED_FOLDERS]
     for path in candidates:
         if path.is_file():
             return path.resolve()

@@ -80,6 +80,9 @@ class SessionSummary:
     falls: int
     stumbles: int
     distance: float  # path length of the trunk on the ground, valid ticks only [m]
+    #: gait ticks whose leg pose was out of the chain's reach (an imported robot solved by
+    #: inverse kinematics; its joints then reach the nearest pose); 0 on a closed-form leg
+    unreachable_ticks: int = 0
 
 
 def gait_log_table(rec: SessionRecord) -> pd.DataFrame:
@@ -237,6 +240,7 @@ def walk_session(
     truth_parts = []
     distance = 0.0
     last_trunk: tuple[np.ndarray, bool] | None = None
+    unreachable = 0
     if not (isinstance(bag_clock_offset, int | float) and math.isfinite(bag_clock_offset)):
         raise InvalidConfigError(f"bag_clock_offset={bag_clock_offset!r}; valid: a finite number")
     with atomic_directory(out) as tmp:
@@ -264,6 +268,7 @@ def walk_session(
                 step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
                 distance += float(step[valid[1:] & valid[:-1]].sum())
                 last_trunk = (piece.trunk_position[-1, :2].copy(), bool(piece.valid[-1]))
+                unreachable += int(piece.unreachable.sum())
                 if c3d is not None and stream is not None:
                     c3d.add(stream.capture(piece.markers))
                 end, falls, stumbles = float(piece.time[-1]), piece.falls, piece.stumbles
@@ -285,6 +290,7 @@ def walk_session(
             falls=len(falls),
             stumbles=len(stumbles),
             distance=distance,
+            unreachable_ticks=unreachable,
         )
         metadata = {
             "format": "stepcast-session/1",

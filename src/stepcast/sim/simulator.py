@@ -24,16 +24,17 @@ from stepcast.errors import InvalidConfigError, PhysicsError
 from stepcast.gait.control import (
     GaitConfig,
     command_envelope,
-    halt_pose,
-    joint_targets,
     joint_targets_one,
+    leg_poses,
     limit_rate,
     validate_command,
 )
 from stepcast.gait.cpg import LEGS, support_leg
 from stepcast.gait.feedback import TERMS, AttitudeFeedback
 from stepcast.geometry import quat_yaw, wrap_angle
+from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.individuals import Individual
+from stepcast.robot.kinematics import BodyPlan, joint_angles, solved_legs
 from stepcast.sim.imported import hold_posture
 from stepcast.sim.imu import Imu
 from stepcast.sim.mjcf import DataGather, ModelIndex, load_model, matrix_quaternions
@@ -153,6 +154,9 @@ class SessionRecord:
     marker_time: NDArray[np.float64]  # (n_frames,) [s], frame j at (j + 1) / capture_rate
     fallen: NDArray[np.bool_]  # (n,) True on the tick a fall was detected (then reset)
     valid: NDArray[np.bool_]  # (n,) False from a fall until the settle after the reset ends
+    #: (n,) True where a leg's scheduled pose was out of its chain's reach (inverse kinematics,
+    #: ``robot.kinematics.joint_angles``): its joints reach the nearest pose
+    unreachable: NDArray[np.bool_]
     #: (n, len(gait.feedback.TERMS)) the IMU's readings and the feedback's corrections of each
     #: tick, for a gait with trunk-attitude feedback; (n, 0) for an open-loop gait
     feedback: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
@@ -177,8 +181,10 @@ def gait_schedule(
     g_start: NDArray[np.float64] | tuple[float, float, float] = (0.0, 0.0, 0.0),
     walked: int = 0,
     settle: int = 0,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The gait side of ``n`` consecutive ticks: rate-limited commands, phases, joint targets.
+    dims: BodyPlan = NOMINAL,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """The gait side of ``n`` consecutive ticks: rate-limited commands, phases, joint targets
+    (on the body plan ``dims``).
 
     A feedback gait's command envelope (``GaitConfig.feedback_command_l1_limit``) scales the
     wanted commands down first; the rate limit then smooths them.
@@ -194,7 +200,9 @@ def gait_schedule(
         settle: how many of the n ticks stand before the walk starts.
 
     Returns:
-        ``(command (n, 3), phase (n,) [rad], joint targets (n, 12) [rad])``.
+        ``(command (n, 3), phase (n,) [rad], joint targets (n, 12) [rad], unreachable (n,))``:
+        ``unreachable`` where a leg's pose is out of the reach of ``dims``'s chain
+        (``robot.kinematics.joint_angles``).
     """
     n = len(command_target)
     wanted = np.array(command_target, dtype=np.float64)
@@ -204,7 +212,10 @@ def gait_schedule(
     ticks = np.maximum(walked + np.arange(1, n + 1) - settle, 0)
     phase = wrap_angle(math.pi * gait.step_frequency * sim.gait_dt * ticks)
     activity = gait_activity(n, sim, walked, settle)
-    return command, phase, joint_targets(command, phase, gait, activity).reshape(n, 12)
+    joints, unreachable = joint_angles(
+        leg_poses(command, phase, gait, activity), gait.thigh_shank_ratio, dims
+    )
+    return command, phase, joints.reshape(n, 12), unreachable.any(axis=-1)
 
 
 def gait_activity(
@@ -221,7 +232,11 @@ def standing_pose(individual: Individual, model: mujoco.MjModel, index: ModelInd
     """qpos of the individual in the halt pose, feet on the floor, at the origin."""
     data = mujoco.MjData(model)
     hold_posture(model, data.qpos)  # an imported robot's arms, head, waist: its keyframe's pose
-    halt = halt_pose(individual.gait).reshape(12)
+    halt = joint_angles(
+        leg_poses(np.zeros(3), 0.0, individual.gait, 0.0),
+        individual.gait.thigh_shank_ratio,
+        individual.dimensions,
+    )[0].reshape(12)
     data.qpos[index.servo_qpos] = halt
     mujoco.mj_kinematics(model, data)
     sole_z = data.site_xpos[index.sole_sites, 2].min()
@@ -260,6 +275,8 @@ class Body:
         self.feedback: AttitudeFeedback | None = None
         self.imu: Imu | None = None
         self.gait = individual.gait
+        self.dims = individual.dimensions
+        self.solved = solved_legs(self.dims)  # the legs whose joints need inverse kinematics
         self.phase = 0.0  # the phase of the last tick [rad]
         self.phase_offset = 0.0  # what timing feedback has added to the schedule's phase [rad]
         self.phase_per_tick = math.pi * individual.gait.step_frequency * sim.gait_dt
@@ -319,7 +336,7 @@ class Body:
             if feedback.timing and activity > 0.0 and command is not None:
                 self.phase_offset += self.phase_per_tick * feedback.speedup
                 self.phase = wrap_angle(phase + self.phase_offset)
-                targets = joint_targets_one(command, self.phase, self.gait, activity)
+                targets = self._targets_at(command, activity)
             feedback.update(*reading, self.phase)
             self._targets[:] = feedback.correct(targets)  # one conversion to an array
             targets = self._targets
@@ -336,6 +353,15 @@ class Body:
             mujoco.mj_step(model, data, nstep=self.chunk)
             if frames is not None:
                 frames[c] = data.site_xpos[self.index.marker_sites]
+
+    def _targets_at(self, command: Sequence[float], activity: float) -> NDArray[np.float64]:
+        """The joint targets of ``self.phase`` (timing feedback has moved it)."""
+        if not self.solved:
+            return joint_targets_one(command, self.phase, self.gait, activity)  # type: ignore[return-value]
+        poses = leg_poses(np.asarray(command), self.phase, self.gait, activity)
+        return joint_angles(poses, self.gait.thigh_shank_ratio, self.dims, self.solved)[0].reshape(
+            12
+        )
 
     def check_stable(self) -> None:
         """Raise ``PhysicsError`` if MuJoCo has warned that the simulation went unstable."""
@@ -433,6 +459,7 @@ def _new_record(
         marker_time=np.arange(first_frame + 1, first_frame + n_frames + 1) / sim.capture_rate,
         fallen=np.zeros(n, dtype=bool),
         valid=np.ones(n, dtype=bool),
+        unreachable=np.zeros(n, dtype=bool),
         feedback=np.zeros((n, len(TERMS) if body.feedback is not None else 0)),
         body_weight=body.weight,
     )
@@ -452,15 +479,23 @@ def _plan(
     k: int,
     since_start: int,
     g_start: NDArray[np.float64],
-    gait: GaitConfig,
+    body: Body,
     sim: SimulationConfig,
 ) -> None:
     """The open-loop gait from tick ``k`` to the end of the piece of ticks [a, b), for a gait that
     (re)started ``since_start`` ticks before ``k``: settling first, then walking."""
     settle = round(sim.settle_time / sim.gait_dt)
     walked, standing = max(since_start - settle, 0), max(settle - since_start, 0)
-    rec.command[k - a :], rec.phase[k - a :], targets[k - a :] = gait_schedule(
-        command_target[k:b], gait, sim, g_start=g_start, walked=walked, settle=standing
+    (rec.command[k - a :], rec.phase[k - a :], targets[k - a :], rec.unreachable[k - a :]) = (
+        gait_schedule(
+            command_target[k:b],
+            body.gait,
+            sim,
+            g_start=g_start,
+            walked=walked,
+            settle=standing,
+            dims=body.dims,
+        )
     )
     if activity is not None:  # the gait's activity, for timing feedback
         activity[k - a :] = gait_activity(b - k, sim, walked, standing)
@@ -501,7 +536,6 @@ def session_chunks(
     sim = sim or SimulationConfig()
     command_target = validate_command(command_target).reshape(-1, 3)
     n = len(command_target)
-    gait = individual.gait
     body = Body(individual, sim, imu_rng)
     model, data, index = body.model, body.data, body.index
     feedback = body.feedback
@@ -527,7 +561,7 @@ def session_chunks(
         targets = np.empty((b - a, 12))
 
         activity = np.empty(b - a) if retimed else None
-        _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, gait, sim)
+        _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, body, sim)
         rec.valid[: max(0, invalid_until - a)] = False
         markers = rec.markers
         frame = 0
@@ -579,7 +613,7 @@ def session_chunks(
                         k + 1,
                         0,
                         np.zeros(3),
-                        gait,
+                        body,
                         sim,
                     )
                     phases = rec.phase.tolist() if feedback is not None else []

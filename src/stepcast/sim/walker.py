@@ -84,13 +84,14 @@ class Walker:
         Returns the legs that touched down on this tick. Raises ``FellError`` on a fall.
         """
         settle = 1 if stand else 0
-        command, phase, targets = gait_schedule(
+        command, phase, targets, _ = gait_schedule(
             np.reshape(target, (1, 3)),
             self.individual.gait,
             self.sim,
             g_start=self.g,
             walked=self.walked,
             settle=settle,
+            dims=self.individual.dimensions,
         )
         activity = gait_activity(1, self.sim, self.walked, settle)
         self.walked += 0 if stand else 1
@@ -139,8 +140,13 @@ class Walker:
         block = math.ceil(1.25 / (self.individual.gait.step_frequency * self.sim.gait_dt))
         wanted = np.broadcast_to(command, (block, 3))
         while True:
-            commands, phases, targets = gait_schedule(
-                wanted, self.individual.gait, self.sim, g_start=self.g, walked=self.walked
+            commands, phases, targets, _ = gait_schedule(
+                wanted,
+                self.individual.gait,
+                self.sim,
+                g_start=self.g,
+                walked=self.walked,
+                dims=self.individual.dimensions,
             )
             activity = gait_activity(block, self.sim, self.walked).tolist()
             for k in range(block):
