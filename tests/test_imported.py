@@ -467,6 +467,15 @@ _RIGHT = [f'"{joint_name("right", j)}"' for j in JOINT_NAMES]
             "joints = [{right}]",
             r"the left leg needs 6 joint names, from the hip down.*; got \[.*\] \(5\)",
         ),
+        (
+            'file = "{biped}"\n[mjcf.servos.elbow]\nkp = 3',
+            r"\[mjcf.servos.elbow\]: unknown joint group; valid: hip, knee, ankle, held",
+        ),
+        ('file = "{biped}"\n[mjcf.servos.knee]\nkp = -3', r"\[mjcf.servos.knee\] kp = -3"),
+        (
+            'file = "{biped}"\n[mjcf.servos.hip]\nkp = 3\nscale = 2',
+            r"\[mjcf.servos.hip\]: give scale, or kp and kv, not both",
+        ),
     ],
 )
 def test_bad_values_in_a_robot_files_mjcf_table_are_one_line(tmp_path, capsys, mjcf, message):
@@ -607,3 +616,39 @@ def test_joints_beside_the_legs_are_held_at_the_models_keyframe(tmp_path, capsys
     assert (
         "no keyframe 'dance'" in err and "'home', 'wave'" in err and not (tmp_path / "b").exists()
     )
+
+
+def test_a_robot_file_sets_servos_per_joint_group(tmp_path):
+    """Issue 28: ``[mjcf.servos.GROUP]`` sets kp and kv, or scales the model's, and the force
+    limit; groups left out keep the model's servos as published; a held joint's servo still
+    holds its posture at its new gain."""
+    armed = _armed_biped(tmp_path)
+    robot_file = _write(
+        tmp_path,
+        "servos.toml",
+        f'[mjcf]\nfile = "{armed}"\n'
+        "[mjcf.servos.knee]\nkp = 50\nkv = 1.5\nforce = 4\n"
+        "[mjcf.servos.held]\nscale = 2\n",
+    )
+    published = load_model(load_robot(str(armed)))
+    model = load_model(load_robot(str(robot_file)))
+
+    def servo(m, name):
+        a = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        j = m.actuator_trnid[a, 0]
+        return (
+            m.actuator_gainprm[a, 0],
+            m.actuator_biasprm[a, :3],
+            m.actuator_forcerange[a],
+            m.jnt_actfrcrange[j],
+        )
+
+    kp, bias, force, joint_force = servo(model, "left_knee")
+    assert kp == 50 and bias[1] == -50 and bias[2] == -1.5
+    assert list(force) == [-4, 4] and list(joint_force) == [-4, 4]
+    kp0, bias0, *_ = servo(published, "shoulder")
+    kp, bias, *_ = servo(model, "shoulder")
+    assert kp == 2 * kp0 and bias[2] == 2 * bias0[2]
+    assert bias[0] / kp == pytest.approx(0.5, abs=1e-12)  # still holds home's 0.5 rad
+    for name in ("left_hip_pitch", "right_ankle_roll"):  # not named: as published
+        np.testing.assert_array_equal(servo(model, name)[1], servo(published, name)[1])

@@ -133,6 +133,19 @@ def test_the_planner_refuses_a_model_for_the_paper_target(rng):
     FootstepModel(TermPredictor("kinematic", "footprint", GAIT), GAIT)
 
 
+def test_a_gait_whose_forward_command_walks_backward_is_refused_in_one_line(rng):
+    """A tuned-too-little gait can step backward on a forward command (issue 28 saw one): its
+    model's advance is negative, and the braking curve would take a square root of it."""
+    g = rng.uniform(-1, 1, (400, 3))
+    leg = rng.integers(0, 2, 400)
+    steps = KinematicPredictor(GAIT).footsteps(g, leg)
+    backward = steps.copy()
+    backward[:, 0] = 2 * steps[:, 0].mean() - steps[:, 0]  # forward commands step back
+    model = TermPredictor("hybrid", "footprint", GAIT).fit(g, leg, backward)
+    with pytest.raises(PlanningError, match="do not advance forward with the command"):
+        FootstepModel(model, GAIT)
+
+
 def test_closed_loop_walk_hits_a_target():
     planner = FootstepPlanner(FootstepModel(KinematicPredictor(GAIT), GAIT))
     target = np.array([0.6, 0.2, 0.4])

@@ -98,6 +98,13 @@ class FootstepModel:
                 np.mean(np.abs(unit[2] - halt[:, 2])),
             ]
         )
+        if not (self.advance > 0).all():  # the braking curve divides by it (tests/test_planner.py)
+            axis = ("forward", "sideways", "turn")[int(np.argmin(self.advance > 0))]
+            raise PlanningError(
+                f"the model's footsteps do not advance {axis} with the command (per step at "
+                f"|g| = 1: {np.round(self.advance, 4).tolist()} m, m, rad): the planner cannot steer "
+                "this gait; tune it (stepcast tune) or fit the model on its own steps"
+            )
         #: bounding boxes of the footsteps near a step's box of commands (``error_bound``)
         self._bounds: dict[tuple[int, ...], tuple[float, ...]] = {}
 

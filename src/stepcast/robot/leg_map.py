@@ -20,6 +20,7 @@ In a robot TOML file (``docs/robot-file.md``)::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass
@@ -157,6 +158,73 @@ def _listed(value: object, what: str, kind: type) -> tuple:
     return tuple(value)
 
 
+#: The joint groups a robot file may give servo settings (``[mjcf.servos.GROUP]``): the legs'
+#: hips (yaw, roll, pitch), knees, ankles (pitch, roll), and the joints held beside the legs
+#: (arms, head, a waist).
+SERVO_GROUPS = ("hip", "knee", "ankle", "held")
+
+
+def servo_group(joint: str | None) -> str:
+    """The group of a leg joint (``JOINT_NAMES``), or ``held`` for ``None`` (any other joint)."""
+    if joint is None:
+        return "held"
+    return joint.split("_")[0]
+
+
+@dataclass(frozen=True)
+class Servo:
+    """One joint group's position servos; ``None`` keeps the model's own value (its actuators as
+    published, or stepcast's ``servo_gain`` and ``servo_torque`` where a leg joint has none)."""
+
+    group: str  # one of SERVO_GROUPS
+    kp: float | None = None  # stiffness [N m/rad]
+    kv: float | None = None  # damping [N m s/rad]
+    scale: float | None = None  # times the model's kp and kv [1] (instead of kp and kv)
+    force: float | None = None  # force limit [N m], the servo's and the joint's
+
+    def __post_init__(self) -> None:
+        if self.group not in SERVO_GROUPS:
+            raise InvalidConfigError(
+                f"[mjcf.servos.{self.group}]: unknown joint group; valid: {', '.join(SERVO_GROUPS)}"
+            )
+        for name in ("kp", "kv", "scale", "force"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if not (
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and (value >= 0 if name == "kv" else value > 0)
+            ):
+                valid = "a number >= 0" if name == "kv" else "a positive number"
+                raise InvalidConfigError(
+                    f"[mjcf.servos.{self.group}] {name} = {value!r}; valid: {valid}"
+                )
+            object.__setattr__(self, name, float(value))
+        if self.scale is not None and (self.kp is not None or self.kv is not None):
+            raise InvalidConfigError(
+                f"[mjcf.servos.{self.group}]: give scale, or kp and kv, not both"
+            )
+
+
+def read_servos(table: object, where: str) -> tuple[Servo, ...]:
+    """The ``[mjcf.servos]`` tables of a robot file (none: the model's servos as published)."""
+    if table is None:
+        return ()
+    if not isinstance(table, dict):
+        raise InvalidConfigError(f"{where}: [mjcf.servos] must be a table of joint groups")
+    servos = []
+    for group, entry in table.items():
+        if not isinstance(entry, dict):
+            raise InvalidConfigError(
+                f"{where}: [mjcf.servos] {group} must be a table (kp, kv, scale, force)"
+            )
+        check_keys(entry, {"kp", "kv", "scale", "force"}, f"{where}: [mjcf.servos.{group}]")
+        servos.append(Servo(group=group, **entry))
+    return tuple(servos)
+
+
 @dataclass(frozen=True)
 class MjcfSource:
     """Where an imported robot's model comes from, and what stepcast adds to it."""
@@ -170,8 +238,12 @@ class MjcfSource:
     #: the model's keyframe whose posture holds the joints that are not the legs' (arms, head,
     #: waist); None: ``home`` where the model has one, else every such joint at 0
     keyframe: str | None = None
+    servos: tuple[Servo, ...] = ()  # per joint group; none: the model's servos as published
 
     def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "servos", tuple(s if isinstance(s, Servo) else Servo(**s) for s in self.servos)
+        )
         if self.keyframe is not None and not (isinstance(self.keyframe, str) and self.keyframe):
             raise InvalidConfigError(
                 f"[mjcf] keyframe = {self.keyframe!r}; valid: the name of one of the model's keys"
@@ -196,6 +268,7 @@ class MjcfSource:
             "servo_gain": self.servo_gain,
             "servo_torque": self.servo_torque,
             "keyframe": self.keyframe,
+            "servos": [dataclasses.asdict(s) for s in self.servos],
         }
 
     @classmethod
@@ -209,6 +282,7 @@ class MjcfSource:
             servo_gain=float(data.get("servo_gain", 21.1)),
             servo_torque=float(data.get("servo_torque", 5.0)),
             keyframe=data.get("keyframe"),
+            servos=tuple(Servo(**s) for s in data.get("servos", ())),
         )
 
     @property

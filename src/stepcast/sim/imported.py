@@ -34,7 +34,7 @@ from stepcast.errors import ModelNameError, RobotFileError
 from stepcast.gait.cpg import LEGS, OUTWARD_SIGN
 from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.individuals import Individual
-from stepcast.robot.leg_map import LegMap, MjcfSource, guess_leg_joints
+from stepcast.robot.leg_map import LegMap, MjcfSource, Servo, guess_leg_joints, servo_group
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels, placed_marker_positions
 from stepcast.robot.skeleton import REP_AXES, LegChain, Skeleton
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
@@ -387,7 +387,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
     # servos: the model's own position actuator of each joint, else, on a leg, a new one
     actuators = {a.target: a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
     leg_joints = {j for side in legs.joints for j in side}
-    _hold_posture(spec, model, actuators, source.keyframe, leg_joints, path)
+    held = _hold_posture(spec, model, actuators, source.keyframe, leg_joints, path)
     trunk = spec.body(legs.trunk)
     if not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in trunk.joints):
         trunk.add_freejoint()
@@ -427,6 +427,7 @@ def normalized_spec(source: MjcfSource) -> tuple[mujoco.MjSpec, _Legs]:
                 )
         feet.append(spec.joint(joint_name(leg, "ankle_roll")).parent)
     _rename_references(spec, joints_renamed)
+    _set_servos(spec, source.servos, held)
     soles = [
         _sole_box(spec, foot, source.legs.sole_geoms[i] if source.legs else (), path)
         for i, foot in enumerate(feet)
@@ -543,11 +544,11 @@ def _hold_posture(
     keyframe: str | None,
     legs: set[str],
     path: str,
-) -> None:
+) -> dict[str, float]:
     """Hold the joints that are not the legs' at the posture of ``keyframe`` (default ``home``
     where the model has it): their position servos' bias is set so that a set-point of 0 holds
     it (``actuators``: the model's, by joint), and a numeric ``stepcast_hold:{joint}`` says
-    where each starts (``hold_posture``)."""
+    where each starts (``hold_posture``). Returns those joints' postures [rad or m]."""
     keys = [mujoco.mj_id2name(model, _OBJ.mjOBJ_KEY, k) for k in range(model.nkey)]
     if keyframe is not None and keyframe not in keys:
         raise RobotFileError(
@@ -556,8 +557,9 @@ def _hold_posture(
         )
     name = keyframe or ("home" if "home" in keys else None)
     if name is None:
-        return
+        return {}
     qpos = model.key_qpos[keys.index(name)]
+    held = {}
     for j in range(model.njnt):
         joint = mujoco.mj_id2name(model, _OBJ.mjOBJ_JOINT, j)
         if joint in legs or model.jnt_type[j] not in (
@@ -567,9 +569,38 @@ def _hold_posture(
             continue
         value = float(qpos[model.jnt_qposadr[j]])
         spec.add_numeric(name=f"{HOLD}{joint}", data=[value])
+        held[joint] = value
         act = actuators.get(joint)
         if act is not None and _is_position_servo(act):
             act.biasprm = [act.gainprm[0] * value, *act.biasprm[1:]]
+    return held
+
+
+def _set_servos(spec: mujoco.MjSpec, servos: tuple[Servo, ...], held: dict[str, float]) -> None:
+    """The robot file's servo settings per joint group (``[mjcf.servos]``) on the position
+    servos of the normalized model: kp, kv (or both scaled), and the force limit, which is also
+    the joint's own actuator force limit. A held joint's servo keeps holding its posture."""
+    if not servos:
+        return
+    groups = {joint_name(leg, j): servo_group(j) for leg in LEGS for j in JOINT_NAMES}
+    settings = {s.group: s for s in servos}
+    for act in spec.actuators:
+        servo = settings.get(groups.get(act.target, "held"))
+        if servo is None or act.trntype != mujoco.mjtTrn.mjTRN_JOINT or not _is_position_servo(act):
+            continue
+        kp, kv = act.gainprm[0], -act.biasprm[2]
+        if servo.scale is not None:
+            kp, kv = kp * servo.scale, kv * servo.scale
+        kp = servo.kp if servo.kp is not None else kp
+        kv = servo.kv if servo.kv is not None else kv
+        act.gainprm[0] = kp
+        act.biasprm = [kp * held.get(act.target, 0.0), -kp, -kv, *act.biasprm[3:]]
+        if servo.force is not None:
+            act.forcerange = [-servo.force, servo.force]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint = spec.joint(act.target)
+            joint.actfrcrange = [-servo.force, servo.force]
+            joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 def hold_posture(model: mujoco.MjModel, qpos: np.ndarray) -> None:

@@ -481,14 +481,26 @@ def _plan(
     g_start: NDArray[np.float64],
     body: Body,
     sim: SimulationConfig,
-) -> None:
-    """The open-loop gait from tick ``k`` to the end of the piece of ticks [a, b), for a gait that
-    (re)started ``since_start`` ticks before ``k``: settling first, then walking."""
+) -> int:
+    """The open-loop gait from tick ``k`` on, for ``PLAN_TICKS`` ticks at most or to the end of
+    the piece of ticks [a, b), for a gait that (re)started ``since_start`` ticks before ``k``:
+    settling first, then walking. Returns the tick it planned up to.
+
+    A fall plans again from the next tick; so that a fall costs no more than a window's plan (an
+    imported robot's joints are solved by inverse kinematics), the plan goes no further than a
+    window. Planned in windows or at once, the numbers are the same (the rate limit runs tick by
+    tick from ``g_start``)."""
     settle = round(sim.settle_time / sim.gait_dt)
     walked, standing = max(since_start - settle, 0), max(settle - since_start, 0)
-    (rec.command[k - a :], rec.phase[k - a :], targets[k - a :], rec.unreachable[k - a :]) = (
+    end = min(b, k + PLAN_TICKS)
+    (
+        rec.command[k - a : end - a],
+        rec.phase[k - a : end - a],
+        targets[k - a : end - a],
+        rec.unreachable[k - a : end - a],
+    ) = (  # fmt: skip
         gait_schedule(
-            command_target[k:b],
+            command_target[k:end],
             body.gait,
             sim,
             g_start=g_start,
@@ -498,7 +510,12 @@ def _plan(
         )
     )
     if activity is not None:  # the gait's activity, for timing feedback
-        activity[k - a :] = gait_activity(b - k, sim, walked, standing)
+        activity[k - a : end - a] = gait_activity(end - k, sim, walked, standing)
+    return end
+
+
+#: The most ticks ``_plan`` plans at once (5 s at 100 Hz).
+PLAN_TICKS = 500
 
 
 def session_chunks(
@@ -561,7 +578,9 @@ def session_chunks(
         targets = np.empty((b - a, 12))
 
         activity = np.empty(b - a) if retimed else None
-        _plan(rec, targets, activity, command_target, a, b, a, a - restart, g_last, body, sim)
+        planned = _plan(
+            rec, targets, activity, command_target, a, b, a, a - restart, g_last, body, sim
+        )
         rec.valid[: max(0, invalid_until - a)] = False
         markers = rec.markers
         frame = 0
@@ -575,6 +594,14 @@ def session_chunks(
         )
         for k in range(a, b):
             j = k - a
+            if k == planned:  # the next window of the gait, from where the last one ended
+                planned = _plan(
+                    rec, targets, activity, command_target, a, b, k, k - restart,
+                    rec.command[j - 1].copy(), body, sim,
+                )  # fmt: skip
+                phases = rec.phase.tolist() if feedback is not None else []
+                if activity is not None:
+                    commands, acts = rec.command.tolist(), activity.tolist()
             captured = not every_tick and (k + 1) % ticks_per_frame == 0
             frames = markers[frame : frame + chunks] if captured else None
             if retimed:
@@ -603,7 +630,7 @@ def session_chunks(
                 body.reset()
                 restart = k + 1
                 if k + 1 < b:
-                    _plan(
+                    planned = _plan(
                         rec,
                         targets,
                         activity,
