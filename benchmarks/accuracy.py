@@ -48,35 +48,51 @@ def capture_accuracy(quick: bool) -> list[Row]:
     return rows
 
 
+def full_command_steps(robot: str, seconds: float = 16.0) -> dict[str, dict[str, float]]:
+    """Per command of ``COMMANDS``: the trunk's advance per step after 5 s of walking, forward
+    and sideways [cm] and turn [deg], and the falls."""
+    sim = SimulationConfig()
+    start = round(5.0 / sim.gait_dt)
+    individual = load_robot(robot)
+    per_step = {}
+    for name, g in COMMANDS.items():
+        rec = simulate_session(individual, np.tile(g, (round(seconds / sim.gait_dt), 1)), sim)
+        steps = (rec.time[-1] - rec.time[start]) * individual.gait.step_frequency
+        yaw = np.unwrap(quat_yaw(rec.trunk_quaternion))
+        c, s = np.cos(yaw[start]), np.sin(yaw[start])
+        dx, dy = rec.trunk_position[-1, :2] - rec.trunk_position[start, :2]
+        per_step[name] = {
+            "forward_cm": 100 * (c * dx + s * dy) / steps,
+            "lateral_cm": 100 * (-s * dx + c * dy) / steps,
+            "turn_deg": float(np.degrees(yaw[-1] - yaw[start]) / steps),
+            "falls": len(rec.falls),
+        }
+    return per_step
+
+
+def describe_steps(p: dict[str, dict[str, float]]) -> str:
+    return (
+        f"forward {p['forward']['forward_cm']:.1f} cm, back {-p['back']['forward_cm']:.1f} cm, "
+        f"left {p['left']['lateral_cm']:.1f} cm, right {-p['right']['lateral_cm']:.1f} cm, "
+        f"turn {p['turn left']['turn_deg']:.1f} / {-p['turn right']['turn_deg']:.1f} deg"
+    )
+
+
 @benchmark("step_size")
 def step_size(quick: bool) -> list[Row]:
     """Displacement per step at full command on each axis, after 5 s of walking."""
+    from stepcast.sim.robots import t1_available
+
     seconds = 8.0 if quick else 16.0
-    sim = SimulationConfig()
-    start = round(5.0 / sim.gait_dt)
+    robots = ("ariane", "op3", *(("t1",) if t1_available() else ()))
     rows = []
-    for robot in ("ariane", "op3"):
-        individual = load_robot(robot)
-        per_step = {}
-        for name, g in COMMANDS.items():
-            rec = simulate_session(individual, np.tile(g, (round(seconds / sim.gait_dt), 1)), sim)
-            steps = (rec.time[-1] - rec.time[start]) * individual.gait.step_frequency
-            yaw = np.unwrap(quat_yaw(rec.trunk_quaternion))
-            c, s = np.cos(yaw[start]), np.sin(yaw[start])
-            dx, dy = rec.trunk_position[-1, :2] - rec.trunk_position[start, :2]
-            per_step[name] = {
-                "forward_cm": 100 * (c * dx + s * dy) / steps,
-                "lateral_cm": 100 * (-s * dx + c * dy) / steps,
-                "turn_deg": float(np.degrees(yaw[-1] - yaw[start]) / steps),
-                "falls": len(rec.falls),
-            }
-        p = per_step
+    for robot in robots:
+        per_step = full_command_steps(robot, seconds)
+        falls = sum(p["falls"] for p in per_step.values())
         rows.append(
             Row(
                 f"step at full command, {robot}",
-                f"forward {p['forward']['forward_cm']:.1f} cm, back {-p['back']['forward_cm']:.1f} cm, "
-                f"left {p['left']['lateral_cm']:.1f} cm, right {-p['right']['lateral_cm']:.1f} cm, "
-                f"turn {p['turn left']['turn_deg']:.1f} / {-p['turn right']['turn_deg']:.1f} deg",
+                describe_steps(per_step) + (f" ({falls} falls)" if falls else ""),
                 per_step,
             )
         )

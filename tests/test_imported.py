@@ -652,3 +652,19 @@ def test_a_robot_file_sets_servos_per_joint_group(tmp_path):
     assert bias[0] / kp == pytest.approx(0.5, abs=1e-12)  # still holds home's 0.5 rad
     for name in ("left_hip_pitch", "right_ankle_roll"):  # not named: as published
         np.testing.assert_array_equal(servo(model, name)[1], servo(published, name)[1])
+
+
+@needs_t1
+def test_the_shipped_t1_is_its_published_model_with_the_tuned_gait_and_servo_scale():
+    """``--robot t1``: robot/t1.toml (what ``stepcast tune`` wrote) on the published t1.xml."""
+    import tomllib
+
+    from stepcast.sim.robots import T1_FILE
+
+    shipped = tomllib.loads(T1_FILE.read_text())
+    t1 = load_robot("t1")
+    assert t1.name == "t1" and Path(t1.source.path) == T1.resolve()
+    for name, value in shipped["gait"].items():
+        assert getattr(t1.gait, name) == value
+    scales = {s.group: s.scale for s in t1.source.servos}
+    assert scales == {g: shipped["mjcf"]["servos"][g]["scale"] for g in ("hip", "knee", "ankle")}

@@ -250,6 +250,19 @@ def write_json(path: Path, data: object) -> None:
         tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
 
 
+TOML_SIGNATURE = "# signature: "  # the last line of a TOML file stepcast wrote (``write_toml``)
+
+
+def _toml_signature(body: str) -> str:
+    return hashlib.sha256((SIGNATURE + body).encode("utf-8")).hexdigest()
+
+
+def write_toml(path: Path, text: str) -> None:
+    """Write a TOML document atomically, its last line a comment that signs it as stepcast's."""
+    with atomic_file(Path(path)) as tmp:
+        tmp.write_text(f"{text}{TOML_SIGNATURE}{_toml_signature(text)}\n", encoding="utf-8")
+
+
 def written_by_stepcast(path: Path) -> bool:
     """Whether stepcast wrote ``path`` (a directory with its marker, or a file it signed)."""
     path = Path(path)
@@ -266,6 +279,10 @@ def written_by_stepcast(path: Path) -> bool:
 
             metadata = pq.read_schema(path).metadata or {}
             return metadata.get(b"stepcast") == SIGNATURE.encode()
+        if suffix == ".toml":
+            text = path.read_text(encoding="utf-8")
+            body, _, last = text.rstrip("\n").rpartition("\n")
+            return last == f"{TOML_SIGNATURE}{_toml_signature(body + chr(10))}"
         if suffix == ".json":
             doc = json.loads(path.read_text(encoding="utf-8"))
             return isinstance(doc, dict) and doc.get(SIGNATURE_FIELD) == json_signature(doc)

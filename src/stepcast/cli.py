@@ -16,7 +16,7 @@ from stepcast.interrupts import Interrupted, handled
 from stepcast.progress import Progress, stages
 
 EXIT_USAGE = 2
-ROBOTS = "ariane, conny, random:SEED, op3, op3:worn, op3:random:SEED, an MJCF .xml or a .toml"
+ROBOTS = "ariane, conny, random:SEED, op3, op3:worn, op3:random:SEED, t1, an MJCF .xml or a .toml"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -217,7 +217,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--groups", type=Path, help="group map TOML for a C3D file's labels")
     p.add_argument("--robot", help="robot whose gait config gives the leg angles")
     p.add_argument("--horizons", type=_horizons, help="drift horizons [s] (1,2,5,10,30)")
+    p = command("tune", "find gait settings that walk a robot -> robot TOML", "robot file (.toml)")
+    p.add_argument("--robot", required=True, help=f"{ROBOTS}: a robot from its model file")
+    p.add_argument("--rounds", type=_workers, default=12, help="rounds of the search (12)")
+    p.add_argument("--population", type=_count(2, "a whole number from 2"), help="per round")
+    p.add_argument("--seeds", type=_seeds, default=(101, 102), help="tuning seeds (101,102)")
+    p.add_argument("--servo-scale", type=_number(lambda v: v >= 1, "1 or more"),
+                   help="let the legs' servo gains grow up to this times the model's")  # fmt: skip
+    p.add_argument("--seed", type=_seed, default=1, help="seed of the search")
+    engine(p)
+
+    p = command("study", "the whole pipeline for one robot -> report", "study directory")
+    p.add_argument("robot", help=f"{ROBOTS}; one without a gait is tuned first")
+    p.add_argument("--minutes", type=_positive, default=5.0, help="walking [min] (5)")
+    p.add_argument("--seed", type=_seed, default=1)
+    p.add_argument("--targets", type=_workers, default=100, help="planned walks (100)")
+    p.add_argument("--servo-scale", type=_number(lambda v: v >= 1, "1 or more"),
+                   help="the tune's largest scale of the legs' servo gains")  # fmt: skip
+    p.add_argument("--rounds", type=_workers, default=12, help="the tune's rounds (12)")
+    engine(p)
     return parser
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    return tuple(_seed(v) for v in text.split(","))
 
 
 def _claim(args: argparse.Namespace, kind: str, *inputs: Path | None) -> None:
@@ -355,7 +378,35 @@ def _odometry(args: argparse.Namespace) -> str:
     return f"{result['summary']} -> {args.out}"
 
 
-HANDLERS = {"walk": _walk, "steps": _steps, "fit": _fit, "predict": _predict, "plan": _plan,
+def _tune(args: argparse.Namespace) -> str:
+    from stepcast.atomic import write_toml
+    from stepcast.engine import open_engine
+    from stepcast.progress import log
+    from stepcast.sim.tuning import describe, robot_file_text, tune
+
+    individual = _robot(args)
+    _claim(args, "file")
+    journal = args.out.with_name(f"{args.out.name}.journal")
+    with open_engine(args.workers, args.scheduler) as engine:
+        result = tune(individual, journal, engine, args.rounds, args.population, args.seeds,
+                      args.servo_scale, args.seed, say=log)  # fmt: skip
+    lines = describe(result, args.seeds)
+    write_toml(args.out, robot_file_text(result, args.out, lines))
+    return f"{individual.name}: {lines[1]} -> {args.out} (trials: {journal})"
+
+
+def _study(args: argparse.Namespace) -> str:
+    from stepcast.engine import open_engine
+    from stepcast.report.reproduce import study
+
+    _claim(args, "directory")
+    with open_engine(args.workers, args.scheduler) as engine:
+        results = study(args.robot, args.out, args.minutes, args.seed, args.targets,
+                        args.servo_scale, args.rounds, stages(), engine)  # fmt: skip
+    return f"{results.headline()}\nreport: {args.out / 'report.html'}"
+
+
+HANDLERS = {"tune": _tune, "study": _study, "walk": _walk, "steps": _steps, "fit": _fit, "predict": _predict, "plan": _plan,
             "reproduce": _reproduce, "report": _report, "render": _render,
             "odometry": _odometry, "population": _population}  # fmt: skip
 

@@ -102,8 +102,11 @@ def _introduction(t: pd.DataFrame, about: dict) -> list[str]:
         counts = ", ".join(f"{r.robot} {r.value:.0f}" for r in per.itertuples() if r.robot != "all")
         parts.append(counts)
     imported = (about.get("imported") or {}).get("robots") or []
+    robots = list(config.get("robots", ()))
+    designed = not robots or set(robots) <= {"ariane", "conny"}
     lines = [
-        "# stepcast: footstep prediction on KidSize robots",
+        "# stepcast: footstep prediction on "
+        + ("KidSize robots" if designed else ", ".join(robots)),
         "",
         f'The experiments of "Learning Footstep Prediction from Motion Capture" (RoboCup 2010, '
         f"Sec. 7) on simulated robots: {config['minutes']:g} minutes of random commands per robot, "

@@ -80,10 +80,12 @@ class _Stages:
         return result
 
 
-def _simulate_one(robot: str, minutes: float, seed: int, out: str, feedback: bool) -> str:
+def _simulate_one(
+    robot: str | Individual, minutes: float, seed: int, out: str, feedback: bool
+) -> str:
     from stepcast.sim.session import walk_session
 
-    individual = load_robot(robot)
+    individual = load_robot(robot) if isinstance(robot, str) else robot
     walk_session(individual.with_feedback() if feedback else individual, minutes, seed, Path(out))
     return out
 
@@ -98,10 +100,12 @@ def simulate_sessions(
     folder: Path,
     imported: tuple[str, ...] = (),
     engine: Engine | None = None,
+    individuals: dict[str, Individual] | None = None,
 ) -> tuple[list[Path], list[Path], list[Path]]:
     """One session per robot, one more with feedback (``config.feedback``), and one per
     ``imported`` robot, as tasks on ``engine``; returns the open-loop, the feedback and the
-    imported robots' sessions."""
+    imported robots' sessions. ``individuals``: the robots of ``config.robots`` by name, where
+    they are not to be loaded by it (a tuned robot of ``study``)."""
     jobs = [(robot, False, f"{robot}-{config.seed}") for robot in config.robots]
     if config.feedback:
         jobs += [(r, True, f"{r}-{FEEDBACK_SUFFIX}-{config.seed}") for r in config.robots]
@@ -109,10 +113,12 @@ def simulate_sessions(
     folder.mkdir()
     # the longest first, so that no worker is left with one at the end
     order = sorted(range(len(jobs)), key=lambda i: (jobs[i][0] not in imported, i))
+    given = individuals or {}
     tasks = [
-        (jobs[i][0], config.minutes, config.seed, str(folder / jobs[i][2]), jobs[i][1])
+        (given.get(jobs[i][0], jobs[i][0]), config.minutes, config.seed, str(folder / jobs[i][2]),
+         jobs[i][1])
         for i in order
-    ]
+    ]  # fmt: skip
     found = (engine or Engine()).map(_simulate_one, tasks)
     done = dict(zip(order, found, strict=True))
     paths = [Path(done[i]) for i in range(len(jobs))]
@@ -254,7 +260,7 @@ def run_experiments(
 
 def run_planning(
     models: dict[str, FittedModel],
-    gaits: dict[str, GaitConfig],
+    individuals: dict[str, Individual],
     config: ReproduceConfig,
     engine: Engine | None = None,
 ) -> Planning:
@@ -263,10 +269,15 @@ def run_planning(
     from stepcast.report.planning import evaluate_planning, summarise_planning
 
     predictors = {
-        robot: {"learned": model.predictor, "kinematic": KinematicPredictor(gaits[robot])}
+        robot: {
+            "learned": model.predictor,
+            "kinematic": KinematicPredictor(individuals[robot].gait, individuals[robot].dimensions),
+        }
         for robot, model in models.items()
     }
-    rows = evaluate_planning(predictors, config.planning_targets, config.seed, engine)
+    rows = evaluate_planning(
+        predictors, config.planning_targets, config.seed, engine, individuals=individuals
+    )
     return Planning(summarise_planning(rows), rows)
 
 
@@ -479,24 +490,40 @@ def reproduce(
     config: ReproduceConfig | None = None,
     report: Callable[[str, str], None] | None = None,
     engine: Engine | None = None,
+    individuals: dict[str, Individual] | None = None,
+    files: dict[str, str] | None = None,
 ) -> Results:
     """Run every stage and write the results directory ``out``; returns what it found. The
-    parallel stages run on ``engine`` (a local cluster of every core when None)."""
+    parallel stages run on ``engine`` (a local cluster of every core when None).
+    ``individuals``: ``config.robots`` by name where they are not loaded by it; ``files``: text
+    files written into ``out`` beside the results (``study``'s tuned robot file)."""
+    from stepcast.atomic import write_toml
     from stepcast.report.document import write_figures, write_report
 
     config = config or ReproduceConfig()
     if engine is None:
         with open_engine() as engine:
-            return reproduce(out, config, report, engine)
+            return reproduce(out, config, report, engine, individuals, files)
     imported = imported_robots(config)
-    individuals: dict[str, Individual] = {r: load_robot(r) for r in config.robots}
+    given = individuals or {}
+    individuals = {r: given[r] if r in given else load_robot(r) for r in config.robots}
     gaits = {robot: ind.gait for robot, ind in individuals.items()}
+    bodies = {ind.dimensions for ind in individuals.values()}
+    if len(bodies) != 1:
+        raise InvalidConfigError(
+            f"robots {', '.join(config.robots)}: the group needs one nominal body (one design or "
+            "one model file)"
+        )
+    dims = bodies.pop()
     stages, total_start = _Stages(report), time.perf_counter()
     # one thread for BLAS and OpenMP here too (scikit-learn's trees): on these small problems a
     # thread pool cost 2.6 x the time of one thread, with the same numbers
     with threadpool_limits(1), atomic_directory(Path(out)) as tmp:
+        for name, text in (files or {}).items():
+            write_toml(tmp / name, text)
         sessions = stages.run(
-            "simulate", lambda: simulate_sessions(config, tmp / "sessions", imported, engine)
+            "simulate",
+            lambda: simulate_sessions(config, tmp / "sessions", imported, engine, individuals),
         )
         extracted = stages.run("steps", lambda: extract_groups(list(sessions), engine))
         write_table(extracted[0][0], tmp / "steps.parquet")
@@ -508,9 +535,11 @@ def reproduce(
         )
         rng = np.random.default_rng(config.seed)
         experiments = stages.run(
-            "experiments", lambda: run_experiments(steps, gaits, config, rng, engine=engine)
+            "experiments", lambda: run_experiments(steps, gaits, config, rng, dims, engine)
         )
-        planning = stages.run("planning", lambda: run_planning(footprint, gaits, config, engine))
+        planning = stages.run(
+            "planning", lambda: run_planning(footprint, individuals, config, engine)
+        )
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
         found = None
         if imported:
@@ -539,4 +568,65 @@ def reproduce(
     return results
 
 
-__all__ = ["ReproduceConfig", "Results", "reproduce"]
+def needs_gait(robot: str) -> bool:
+    """Whether a robot spec has no gait of its own yet: a model file alone, or a robot file of a
+    model without a ``[gait]`` table."""
+    from stepcast.robot.individuals import read_robot_toml
+
+    path = Path(robot)
+    if path.suffix.lower() == ".xml":
+        return True
+    if path.suffix == ".toml" and path.is_file():
+        data = read_robot_toml(path)
+        return "mjcf" in data and "gait" not in data
+    return False
+
+
+def study(
+    robot: str,
+    out: Path,
+    minutes: float = 5.0,
+    seed: int = 1,
+    targets: int = 100,
+    servo_scale: float | None = None,
+    rounds: int = 12,
+    report: Callable[[str, str], None] | None = None,
+    engine: Engine | None = None,
+    population: int | None = None,
+) -> Results:
+    """The whole pipeline for one robot (``stepcast study``): a tune first where the robot has
+    no gait yet (its trials in ``{out}.journal``, its robot file in ``out/robot.toml``), then
+    ``reproduce`` on that robot alone: a session of random commands with motion capture, steps,
+    every model, the paper's experiments, dead reckoning, ``targets`` planned walks, the report."""
+    from stepcast.progress import log
+    from stepcast.sim.tuning import TUNING_SEEDS, describe, robot_file_text, tune
+
+    if engine is None:
+        with open_engine() as engine:
+            return study(
+                robot, out, minutes, seed, targets, servo_scale, rounds, report, engine, population
+            )
+    individual = load_robot(robot)
+    files = {}
+    if needs_gait(robot):
+        journal = Path(f"{out}.journal")
+        log(f"{individual.name} has no gait yet: tuning it first (trials in {journal})")
+        found = tune(
+            individual, journal, engine, rounds, population, servo_scale=servo_scale, say=log
+        )
+        individual = found.individual
+        files["robot.toml"] = robot_file_text(
+            found, Path(out) / "robot.toml", describe(found, TUNING_SEEDS)
+        )
+    config = ReproduceConfig(
+        minutes=minutes,
+        seed=seed,
+        robots=(individual.name,),
+        planning_targets=targets,
+        feedback=False,
+        imported=(),
+    )
+    return reproduce(out, config, report, engine, {individual.name: individual}, files)
+
+
+__all__ = ["ReproduceConfig", "Results", "reproduce", "study"]

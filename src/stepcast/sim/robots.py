@@ -6,6 +6,8 @@
 - ``op3``: the ROBOTIS OP3 as published (MuJoCo Menagerie), with the leg map and gait settings
   shipped in ``robot/op3.toml``; ``op3:worn`` an OP3 with worn gears and weaker servos;
   ``op3:random:SEED`` a drawn OP3 individual (the imperfections of ``random:SEED``);
+- ``t1``: the Booster T1 as published (MuJoCo Menagerie), its servo scale and gait found by
+  ``stepcast tune`` and shipped in ``robot/t1.toml``;
 - ``path/to/model.xml``: any MJCF humanoid with two 6-joint legs (joints found by name);
 - a robot TOML file with an ``[mjcf]`` table: a model file, its leg map, gait settings and
   imperfections (``docs/robot-file.md``).
@@ -33,7 +35,7 @@ from stepcast.robot.individuals import (
     load_individual,
     read_robot_toml,
 )
-from stepcast.robot.leg_map import LegMap, MjcfSource, read_leg_map
+from stepcast.robot.leg_map import LegMap, MjcfSource, read_leg_map, read_servos
 from stepcast.robot.skeleton import Skeleton
 from stepcast.sim.imported import skeleton_of, source_of
 
@@ -42,6 +44,11 @@ OP3_HINT = (
     "the ROBOTIS OP3's MJCF model was not found: set STEPCAST_OP3_MJCF to its op3.xml (MuJoCo "
     "Menagerie's robotis_op3/op3.xml), put it in ../shared/data/robotis-op3/, or pip install "
     "robot_descriptions on a machine that is online"
+)
+T1_FILE = Path(__file__).resolve().parents[1] / "robot" / "t1.toml"
+T1_HINT = (
+    "the Booster T1's MJCF model was not found: set STEPCAST_T1_MJCF to its t1.xml (MuJoCo "
+    "Menagerie's booster_t1/t1.xml), or put it in ../shared/data/booster-t1/"
 )
 #: The seed of ``op3:worn``'s imperfections, and how worn it is (conny's severity).
 OP3_WORN = (1993, 1.2)
@@ -60,15 +67,30 @@ SHARED_FOLDERS = (
 )
 
 
+def _shared_model(variable: str, relative: str) -> Path | None:
+    """A model file at ``$variable``, or at ``relative`` in one of ``SHARED_FOLDERS``."""
+    candidates = [Path(os.environ[variable])] if os.environ.get(variable) else []
+    candidates += [f / "data" / relative for f in SHARED_FOLDERS]
+    return next((path.resolve() for path in candidates if path.is_file()), None)
+
+
+def find_t1() -> Path:
+    """The Booster T1's t1.xml, or ``ModelNotFoundError`` saying how to get it."""
+    path = _shared_model("STEPCAST_T1_MJCF", "booster-t1/t1.xml")
+    if path is None:
+        raise ModelNotFoundError(T1_HINT)
+    return path
+
+
+def t1_available() -> bool:
+    return _shared_model("STEPCAST_T1_MJCF", "booster-t1/t1.xml") is not None
+
+
 def find_op3() -> Path:
     """The OP3's op3.xml, or ``ModelNotFoundError`` saying how to get it."""
-    candidates = []
-    if os.environ.get("STEPCAST_OP3_MJCF"):
-        candidates.append(Path(os.environ["STEPCAST_OP3_MJCF"]))
-    candidates += [f / "data" / "robotis-op3" / "op3.xml" for f in SHARED_FOLDERS]
-    for path in candidates:
-        if path.is_file():
-            return path.resolve()
+    path = _shared_model("STEPCAST_OP3_MJCF", "robotis-op3/op3.xml")
+    if path is not None:
+        return path
     try:
         from robot_descriptions import op3_mj_description  # type: ignore[import-not-found]
 
@@ -90,6 +112,10 @@ def load_robot(spec: str) -> Individual:
     """The individual a robot spec names (see the module's docstring)."""
     if spec == "op3" or spec.startswith("op3:"):
         return _op3(spec)
+    if spec == "t1":
+        data = read_robot_toml(T1_FILE)
+        data["mjcf"]["file"] = str(find_t1())
+        return robot_from_file(T1_FILE, data)
     path = Path(spec)
     if path.suffix.lower() == ".xml":  # a robot file of the model alone
         return robot_from_file(path, {"mjcf": {"file": str(path.resolve())}})
@@ -121,7 +147,7 @@ def _op3(spec: str) -> Individual:
     return dataclasses.replace(base, name=spec, imperfections=imperfections)
 
 
-_MJCF_KEYS = {"file", "legs", "servo_speed", "servo_gain", "servo_torque", "keyframe"}
+_MJCF_KEYS = {"file", "legs", "servo_speed", "servo_gain", "servo_torque", "keyframe", "servos"}
 
 
 def robot_from_file(path: Path, data: dict) -> Individual:
@@ -136,6 +162,7 @@ def robot_from_file(path: Path, data: dict) -> Individual:
         legs = read_leg_map(table.get("legs"), where)
         keys = ("servo_speed", "servo_gain", "servo_torque", "keyframe")
         servo = {k: table[k] for k in keys if k in table}
+        servo["servos"] = read_servos(table.get("servos"), where)
         model_path = Path(table["file"])
         if not model_path.is_absolute():
             model_path = Path(path).parent / model_path
@@ -164,4 +191,12 @@ def _skeleton(source: MjcfSource) -> Skeleton:
     return skeleton_of(source)
 
 
-__all__ = ["LegMap", "ModelNotFoundError", "find_op3", "load_robot", "op3_available"]
+__all__ = [
+    "LegMap",
+    "ModelNotFoundError",
+    "find_op3",
+    "find_t1",
+    "load_robot",
+    "op3_available",
+    "t1_available",
+]
