@@ -52,14 +52,17 @@ class Progress:
             log(f"{self.description}: done in {time.monotonic() - self.start:.0f} s")
 
 
-def stages() -> Callable[[str, str], None]:
-    """A callback for work in stages (``reproduce``): each stage a ``Progress``, started at once."""
+def stages() -> Callable[[str, object], None]:
+    """A callback for work in stages (``reproduce``): each stage a ``Progress``, started at once;
+    a state ``(done, total)`` reports how far a stage is."""
     running: dict[str, Progress] = {}
 
-    def report(stage: str, state: str) -> None:
+    def report(stage: str, state: object) -> None:
         if state == "start":
             running[stage] = Progress(stage).__enter__()
             running[stage].update(0, 1)
+        elif isinstance(state, tuple):
+            running[stage].update(*state)
         else:
             running.pop(stage).__exit__(None, None, None)
 

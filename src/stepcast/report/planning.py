@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -80,9 +81,10 @@ def evaluate_planning(
     individuals: dict[str, Individual] | None = None,
     methods: tuple[str, ...] = METHODS,
     command_limit: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, object]]:
     """Every method on the same ``n_targets`` random targets for each robot, as tasks on
-    ``engine``; the same rows on any engine.
+    ``engine``; the same rows on any engine; ``progress(done, total)`` as the tasks finish.
 
     Args:
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
@@ -101,7 +103,7 @@ def evaluate_planning(
     jobs = planning_jobs(
         predictors, n_targets, seed, config, individuals, methods, command_limit, engine
     )
-    return [row for part in engine.map(_walks, jobs) for row in part]
+    return [row for part in engine.map(_walks, jobs, progress) for row in part]
 
 
 def planning_jobs(

@@ -67,9 +67,13 @@ from stepcast.sim.robots import load_robot
 class _Stages:
     """Times each stage and reports it to an optional progress callback."""
 
-    def __init__(self, report: Callable[[str, str], None] | None) -> None:
+    def __init__(self, report: Callable[[str, object], None] | None) -> None:
         self.times: dict[str, float] = {}
         self.report = report or (lambda stage, state: None)
+
+    def progress(self, name: str) -> Callable[[int, int], None]:
+        """How far stage ``name`` is, as ``(done, total)``, to the progress callback."""
+        return lambda done, total: self.report(name, (done, total))
 
     def run(self, name: str, work: Callable[[], object]) -> object:
         self.report(name, "start")
@@ -263,6 +267,7 @@ def run_planning(
     individuals: dict[str, Individual],
     config: ReproduceConfig,
     engine: Engine | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Planning:
     """The planners with each robot's learned footprint model (``PLANNING_MODEL``) and the
     kinematic model, and the naive controller, on the same random targets."""
@@ -276,7 +281,12 @@ def run_planning(
         for robot, model in models.items()
     }
     rows = evaluate_planning(
-        predictors, config.planning_targets, config.seed, engine, individuals=individuals
+        predictors,
+        config.planning_targets,
+        config.seed,
+        engine,
+        individuals=individuals,
+        progress=progress,
     )
     return Planning(summarise_planning(rows), rows)
 
@@ -488,7 +498,7 @@ def _metrics(
 def reproduce(
     out: Path,
     config: ReproduceConfig | None = None,
-    report: Callable[[str, str], None] | None = None,
+    report: Callable[[str, object], None] | None = None,
     engine: Engine | None = None,
     individuals: dict[str, Individual] | None = None,
     files: dict[str, str] | None = None,
@@ -538,7 +548,10 @@ def reproduce(
             "experiments", lambda: run_experiments(steps, gaits, config, rng, dims, engine)
         )
         planning = stages.run(
-            "planning", lambda: run_planning(footprint, individuals, config, engine)
+            "planning",
+            lambda: run_planning(
+                footprint, individuals, config, engine, stages.progress("planning")
+            ),
         )
         write_table(pd.DataFrame(planning.rows), tmp / "planning.parquet")
         found = None
@@ -590,7 +603,7 @@ def study(
     targets: int = 100,
     servo_scale: float | None = None,
     rounds: int = 12,
-    report: Callable[[str, str], None] | None = None,
+    report: Callable[[str, object], None] | None = None,
     engine: Engine | None = None,
     population: int | None = None,
 ) -> Results:
