@@ -50,6 +50,14 @@ def test_a_tune_writes_a_robot_file_every_command_takes_and_resumes_where_it_sto
     assert "is the journal of another tune" in capsys.readouterr().err
 
 
+def test_stepcasts_own_robots_are_not_tuned(tmp_path, capsys):
+    out = tmp_path / "ariane.toml"
+    assert main(["tune", "--robot", "ariane", "--workers", "1", "--out", str(out)]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert len(err) == 1 and "is for a robot from its model file" in err[0]
+    assert not out.exists()
+
+
 def test_a_robot_that_cannot_stand_is_refused_in_one_line(tmp_path, quick, capsys):
     weak = tmp_path / "weak.toml"
     weak.write_text(f'[mjcf]\nfile = "{BIPED}"\n[mjcf.servos.knee]\nkp = 0.05\n')

@@ -286,6 +286,12 @@ def tune(
     import optuna
     from optuna.storages.journal import JournalFileBackend
 
+    if individual.source is None:
+        raise TuneError(
+            f"{individual.name} is one of stepcast's own robots, with its gait in "
+            "robot.individuals; stepcast tune is for a robot from its model file (an MJCF .xml, "
+            "or a robot file with an [mjcf] table)"
+        )
     space = _space(servo_scale)
     population = population or 4 + int(3 * math.log(len(space)))
     about = {"robot": individual.name, "space": sorted(space), "seeds": list(seeds), "seed": seed,
