@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 from harness import Row, benchmark
 
-from stepcast.geometry import quat_yaw
 from stepcast.sim.capture import CaptureConfig
 from stepcast.sim.robots import load_robot
 from stepcast.sim.session import detection_report, walk_session
@@ -51,20 +50,22 @@ def capture_accuracy(quick: bool) -> list[Row]:
 def full_command_steps(robot: str, seconds: float = 16.0) -> dict[str, dict[str, float]]:
     """Per command of ``COMMANDS``: the trunk's advance per step after 5 s of walking, forward
     and sideways [cm] and turn [deg], and the falls."""
+    from stepcast.sim.tuning import advance_per_step
+
     sim = SimulationConfig()
     start = round(5.0 / sim.gait_dt)
     individual = load_robot(robot)
     per_step = {}
     for name, g in COMMANDS.items():
-        rec = simulate_session(individual, np.tile(g, (round(seconds / sim.gait_dt), 1)), sim)
-        steps = (rec.time[-1] - rec.time[start]) * individual.gait.step_frequency
-        yaw = np.unwrap(quat_yaw(rec.trunk_quaternion))
-        c, s = np.cos(yaw[start]), np.sin(yaw[start])
-        dx, dy = rec.trunk_position[-1, :2] - rec.trunk_position[start, :2]
+        ticks = round(seconds / sim.gait_dt)
+        rec = simulate_session(individual, np.tile(g, (ticks, 1)), sim)
+        forward, sideways, turn = advance_per_step(
+            rec, start, ticks - 1, individual.gait.step_frequency
+        )
         per_step[name] = {
-            "forward_cm": 100 * (c * dx + s * dy) / steps,
-            "lateral_cm": 100 * (-s * dx + c * dy) / steps,
-            "turn_deg": float(np.degrees(yaw[-1] - yaw[start]) / steps),
+            "forward_cm": 100 * forward,
+            "lateral_cm": 100 * sideways,
+            "turn_deg": turn,
             "falls": len(rec.falls),
         }
     return per_step

@@ -149,6 +149,12 @@ class Evaluation:
     def to_dict(self) -> dict[str, object]:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict) -> Evaluation:
+        """The evaluation ``to_dict`` gave (a journal's JSON has lists for tuples)."""
+        steps = tuple(None if s is None else tuple(s) for s in data["steps"])
+        return cls(**{**data, "steps": steps})
+
 
 def _tilt(quaternions: np.ndarray) -> np.ndarray:
     """The trunk's tilt [rad] from its quaternions (w, x, y, z), shape (n, 4)."""
@@ -180,17 +186,26 @@ def direction_test(individual: Individual, sim: SimulationConfig) -> tuple[list,
         if fell:
             steps.append(None)
             continue
-        n_steps = (rec.time[b] - rec.time[a]) * gait.step_frequency
-        c, s = math.cos(yaw[a]), math.sin(yaw[a])
-        dx, dy = rec.trunk_position[b, :2] - rec.trunk_position[a, :2]
-        steps.append(
-            (
-                float(c * dx + s * dy) / n_steps,
-                float(-s * dx + c * dy) / n_steps,
-                float(np.degrees(yaw[b] - yaw[a])) / n_steps,
-            )
-        )
+        steps.append(advance_per_step(rec, a, b, gait.step_frequency, yaw))
     return steps, len(rec.falls), _tilt(rec.trunk_quaternion[rec.valid])
+
+
+def advance_per_step(
+    rec, a: int, b: int, step_frequency: float, yaw: np.ndarray | None = None
+) -> tuple[float, float, float]:
+    """How far the trunk went per step from tick ``a`` to tick ``b`` of a session record, in
+    its heading at ``a``: forward [m], sideways [m] and turn [deg]; ``yaw``: the record's
+    unwrapped trunk yaw, where the caller has it."""
+    if yaw is None:
+        yaw = np.unwrap(quat_yaw(rec.trunk_quaternion))
+    n_steps = (rec.time[b] - rec.time[a]) * step_frequency
+    c, s = math.cos(yaw[a]), math.sin(yaw[a])
+    dx, dy = rec.trunk_position[b, :2] - rec.trunk_position[a, :2]
+    return (
+        float(c * dx + s * dy) / n_steps,
+        float(-s * dx + c * dy) / n_steps,
+        float(np.degrees(yaw[b] - yaw[a])) / n_steps,
+    )
 
 
 def step_errors(steps: Sequence, leg_length: float) -> list[float]:
@@ -336,8 +351,7 @@ def tune(
         study.enqueue_trial(dict.fromkeys(space, 0.5))
         trial = study.ask(distributions)
         result = evaluate(individual, _values(trial.params, space, start), tuple(seeds))
-        trial.set_user_attr("evaluation", result.to_dict())
-        study.tell(trial, result.score)
+        _tell(study, trial, result)
         say(f"start: score {result.score:.3f} (step error {result.step_error:.2f}, "
             f"{result.falls} falls in {result.minutes:.1f} min)")  # fmt: skip
         done = 1
@@ -351,25 +365,28 @@ def tune(
         values = [_values(t.params, space, start) for t in trials]
         results = engine.map(evaluate, [(shared, v, tuple(seeds)) for v in values])
         for trial, result in zip(trials, results, strict=True):
-            trial.set_user_attr("evaluation", result.to_dict())
-            study.tell(trial, result.score)
-        best = study.best_trial
-        evaluation = best.user_attrs["evaluation"]
+            _tell(study, trial, result)
+        best = Evaluation.from_dict(study.best_trial.user_attrs["evaluation"])
         say(
-            f"round {r + 1}/{rounds}: best score {best.value:.3f} (step error "
-            f"{evaluation['step_error']:.2f}, {evaluation['falls']} falls in "
-            f"{evaluation['minutes']:.1f} min, tilt {math.degrees(evaluation['tilt']):.1f} deg); "
-            f"this round {min(e.score for e in results):.3f} to {max(e.score for e in results):.3f}"
+            f"round {r + 1}/{rounds}: best score {best.score:.3f} (step error "
+            f"{best.step_error:.2f}, {best.falls} falls in {best.minutes:.1f} min, tilt "
+            f"{math.degrees(best.tilt):.1f} deg); this round "
+            f"{min(e.score for e in results):.3f} to {max(e.score for e in results):.3f}"
         )
-    best = study.best_trial
-    settings = _values(best.params, space, start)
+    settings = _values(study.best_trial.params, space, start)
     return TuneResult(
         settings=settings,
         individual=candidate(individual, settings),
-        evaluation=Evaluation(**{**best.user_attrs["evaluation"], "steps": tuple(
-            tuple(s) if s is not None else None for s in best.user_attrs["evaluation"]["steps"])}),
+        evaluation=Evaluation.from_dict(study.best_trial.user_attrs["evaluation"]),
         trials=len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))),
-    )  # fmt: skip
+    )
+
+
+def _tell(study, trial, result: Evaluation) -> None:
+    """Record a candidate's evaluation with its trial (the result file reads it back), then
+    its score."""
+    trial.set_user_attr("evaluation", result.to_dict())
+    study.tell(trial, result.score)
 
 
 def start_values(
