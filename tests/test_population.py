@@ -33,30 +33,6 @@ def _config() -> StudyConfig:
     return StudyConfig(parse_robots(ROBOTS), MINUTES, 1, "ariane")
 
 
-def test_a_local_cluster_gives_the_in_process_table(in_process, tmp_path):
-    """The CLI on a LocalCluster of 2 processes: the same table, bit for bit, and a report."""
-    out = tmp_path / "pop"
-    code = main(
-        [
-            "population",
-            "--robots",
-            ROBOTS,
-            "--minutes",
-            str(MINUTES),
-            "--out",
-            str(out),
-            "--workers",
-            "2",
-        ]
-    )
-    assert code == 0
-    pd.testing.assert_frame_equal(pd.read_parquet(out / "population.parquet"), in_process)
-    assert len(in_process) == 3 * len(COMBINATIONS) and in_process["error"].isna().all()
-    for name in ("report.md", "report.html", "answers.json", "figures/distributions.png"):
-        assert (out / name).is_file()
-    assert "## Steps a new individual needs" in (out / "report.md").read_text()
-
-
 def test_an_interrupted_study_resumes_to_the_same_table(in_process, tmp_path):
     folder = StudyFolder(tmp_path / "pop", _config()).open()
     seen = []
@@ -143,7 +119,8 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
 
 def test_ctrl_c_on_a_cluster_then_a_rerun_gives_the_uninterrupted_table(in_process, tmp_path):
     """The CLI on a 2-process LocalCluster, SIGINT once the first individual is on disk: exit
-    130 and no worker left; the re-run finishes the rest, to the in-process table."""
+    130 and no worker left; the re-run finishes the rest, to the in-process table bit for bit,
+    and writes the report."""
     import os
     import signal
     import subprocess
@@ -175,6 +152,10 @@ def test_ctrl_c_on_a_cluster_then_a_rerun_gives_the_uninterrupted_table(in_proce
     assert not [w for w in workers if os.path.exists(f"/proc/{w}")], "workers left"
     assert subprocess.run(argv, capture_output=True).returncode == 0
     pd.testing.assert_frame_equal(pd.read_parquet(out / "population.parquet"), in_process)
+    assert len(in_process) == 3 * len(COMBINATIONS) and in_process["error"].isna().all()
+    for name in ("report.md", "report.html", "answers.json", "figures/distributions.png"):
+        assert (out / name).is_file()
+    assert "## Steps a new individual needs" in (out / "report.md").read_text()
 
 
 def _children(pid: int) -> list[int]:

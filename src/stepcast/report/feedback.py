@@ -120,39 +120,33 @@ def feedback_features(steps: pd.DataFrame, names: Sequence[str]) -> NDArray[np.f
     return np.where(right & roll, -X, X)
 
 
-class FeedbackHybrid:
-    """The hybrid model of ``target`` plus, per axis, a linear term in feedback inputs, fitted by
-    least squares on the hybrid model's residual (both mirrored to a left step)."""
-
-    def __init__(self, gait: GaitConfig, target: str, names: Sequence[str]) -> None:
-        self.base = TermPredictor("hybrid", target, gait)
-        self.target = target
-        self.names = tuple(names)
-
-    def fit(self, steps: pd.DataFrame) -> FeedbackHybrid:
-        g, leg, _, _ = step_arrays(steps)
-        y = target_values(steps, self.target)
-        self.base.fit(g, leg, y)
-        keep = np.isfinite(y).all(axis=1)
-        residual = unmirror(y[keep] - self.base.predict_target(g[keep], leg[keep]), leg[keep])
-        X = np.column_stack([feedback_features(steps, self.names)[keep], np.ones(keep.sum())])
-        self.coef_ = np.linalg.lstsq(X, residual, rcond=None)[0]  # (k + 1, 3)
-        return self
-
-    def footsteps(self, steps: pd.DataFrame) -> NDArray[np.float64]:
-        g, leg, _, _ = step_arrays(steps)
-        X = np.column_stack([feedback_features(steps, self.names), np.ones(len(steps))])
-        y = self.base.predict_target(g, leg) + unmirror(X @ self.coef_, leg)
-        return step_transform(y) if self.target == "paper" else y
-
-
-def _cross_validated(steps: pd.DataFrame, gait: GaitConfig, target: str, names) -> dict:
-    p = np.full((len(steps), 3), np.nan)
+def _cross_validated(
+    steps: pd.DataFrame, gait: GaitConfig, target: str, inputs: dict[str, tuple[str, ...]]
+) -> dict[str, dict]:
+    """Per entry of ``inputs`` (a name: feedback inputs), the cross-validated per-step error of
+    the hybrid model of ``target`` plus, per axis, a linear term in those inputs, fitted by least
+    squares on the hybrid model's residual (both mirrored to a left step). The folds are those of
+    every model here; in each, the hybrid model is fitted once and shared by every entry."""
+    g, leg, _, _ = step_arrays(steps)
+    used = sorted({name for names in inputs.values() for name in names})
+    features = dict(zip(used, feedback_features(steps, used).T, strict=True))
+    predicted = {key: np.full((len(steps), 3), np.nan) for key in inputs}
     for test in folds(steps, 4, "blocks", np.random.default_rng(0)):
         train = np.setdiff1d(np.arange(len(steps)), test)
-        model = FeedbackHybrid(gait, target, names).fit(steps.iloc[train])
-        p[test] = model.footsteps(steps.iloc[test])
-    return _summary(*footstep_errors(p, _truth(steps, target)))
+        # the training steps' own targets: a footprint whose previous step is held out is not one
+        y = target_values(steps.iloc[train], target)
+        base = TermPredictor("hybrid", target, gait).fit(g[train], leg[train], y)
+        fitted = base.predict_target(g, leg)
+        known = np.isfinite(y).all(axis=1)
+        keep = train[known]
+        residual = unmirror(y[known] - fitted[keep], leg[keep])
+        for key, names in inputs.items():
+            X = np.column_stack([features[n] for n in names] + [np.ones(len(steps))])
+            coef = np.linalg.lstsq(X[keep], residual, rcond=None)[0]  # (k + 1, 3)
+            p = fitted[test] + unmirror(X[test] @ coef, leg[test])
+            predicted[key][test] = step_transform(p) if target == "paper" else p
+    truth = _truth(steps, target)
+    return {key: _summary(*footstep_errors(p, truth)) for key, p in predicted.items()}
 
 
 def feedback_inputs(
@@ -167,7 +161,6 @@ def feedback_inputs(
     """
     steps = steps.reset_index(drop=True)
     names = FEEDBACK_STEP_COLUMNS
-    hybrid = _cross_validated(steps, gait, target, ())
     g, leg, _, _ = step_arrays(steps)
     y = target_values(steps, target)
     base = TermPredictor("hybrid", target, gait).fit(g, leg, y)
@@ -184,13 +177,17 @@ def feedback_inputs(
         for j, name in enumerate(names)
     }
     varied = [name for j, name in enumerate(names) if np.ptp(X[:, j]) > 0]  # gains not 0
+    alone = {name: (name,) for name in varied}
+    errors = _cross_validated(
+        steps, gait, target, {"hybrid": (), "with_all": tuple(varied), **alone}
+    )
     return {
         "target": target,
-        "hybrid": hybrid,
-        "with_all": _cross_validated(steps, gait, target, varied),
-        "alone": {name: _cross_validated(steps, gait, target, (name,)) for name in varied},
+        "hybrid": errors["hybrid"],
+        "with_all": errors["with_all"],
+        "alone": {name: errors[name] for name in varied},
         "correlation": {name: correlation[name] for name in varied},
     }
 
 
-__all__ = ["COMPARED", "FeedbackHybrid", "compare_predictors", "feedback_inputs"]
+__all__ = ["COMPARED", "compare_predictors", "feedback_inputs"]

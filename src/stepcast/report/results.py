@@ -59,7 +59,7 @@ class ReproduceConfig:
             seed=seed,
             transfer_steps=100,
             learning_sizes=(20, 50, 100),
-            planning_targets=4,
+            planning_targets=2,
         )
 
 
