@@ -245,7 +245,9 @@ def test_feedback_beside_the_open_loop(quick_results):
 
 def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path, monkeypatch):
     """Issue 13: with feedback off, metrics.json of the paper's experiments is the same, bit for
-    bit: everything but the feedback section."""
+    bit: everything but the feedback section. Run in this process, against the fixture's run on
+    a local cluster: the engine does not change a bit either."""
+    from stepcast.engine import Engine
     from stepcast.report import document
 
     _, metrics = quick_results
@@ -254,6 +256,7 @@ def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_pat
     off = reproduce(
         tmp_path / "off",
         dataclasses.replace(ReproduceConfig.quick(seed=3), feedback=False, imported=()),
+        engine=Engine(),
     )
     assert "feedback" not in off.metrics and "imported" not in off.metrics
     off.metrics["config"].pop("imported")

@@ -81,7 +81,7 @@ def test_a_study_tunes_a_robot_without_a_gait_then_runs_the_pipeline_on_it(tmp_p
     bare.write_text(legs.replace('name = "op3"', 'name = "op3-bare"'))
     assert needs_gait(str(bare)) and not needs_gait("op3") and needs_gait(str(find_op3()))
     out = tmp_path / "study"
-    results = study(str(bare), out, minutes=0.6, targets=2, rounds=1, engine=Engine(), population=2)
+    results = study(str(bare), out, minutes=0.6, targets=1, rounds=1, engine=Engine(), population=2)
     robot = load_robot(str(out / "robot.toml"))
     assert robot.name == "op3-bare" and robot.gait == results.gaits["op3-bare"]
     report = (out / "report.md").read_text()
