@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.signal import savgol_filter
 
 from stepcast.errors import InvalidConfigError, RecordingError
 from stepcast.gait.control import COMMAND_FIELDS, GaitConfig, leg_poses
@@ -103,6 +102,10 @@ def trajectories(
     Each frame depends on its neighbours up to ``edge_frames`` away only, so that a recording
     read in pieces (``scan``) gives the same bits as one read whole.
     """
+    # here, not at the top: scipy.signal takes 2 s to import, and a process that imports this
+    # module to simulate a session (``sim.session``) never filters
+    from scipy.signal import savgol_filter
+
     rate = recording.rate
     window = detector.window_frames(rate)
     # Work on the grouped markers only: real files carry many other points.
