@@ -16,9 +16,10 @@ Layers, each importing only those below it: ``report`` > ``plan`` | ``sim`` > ``
 them all, and ``cli`` sits on top.
 """
 
-import importlib
 import os
 from importlib.metadata import PackageNotFoundError, version
+
+from stepcast.lazy import exports
 
 # MuJoCo picks its OpenGL backend when it is first imported: render offscreen (OSMesa) unless the
 # user chose a backend or has a display.
@@ -61,11 +62,4 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str) -> object:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'stepcast' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -6,12 +6,23 @@
 - ``CommandedPredictor``, ``ScaledCommandPredictor``: what RoboCup teams hand-tune.
 """
 
-from stepcast.predict.base import Predictor, footstep_errors, leg_angle_features
-from stepcast.predict.baselines import CommandedPredictor, ScaledCommandPredictor
-from stepcast.predict.fit import FittedModel, fit_predictor
-from stepcast.predict.kinematic import KinematicPredictor
-from stepcast.predict.linear import LearnedPredictor, LinearFootstepModel
-from stepcast.predict.model_file import load_model, save_model
+from stepcast.lazy import exports
+
+_EXPORTS = {
+    "Predictor": "stepcast.predict.base",
+    "footstep_errors": "stepcast.predict.base",
+    "leg_angle_features": "stepcast.predict.base",
+    "CommandedPredictor": "stepcast.predict.baselines",
+    "ScaledCommandPredictor": "stepcast.predict.baselines",
+    "FittedModel": "stepcast.predict.fit",
+    "fit_predictor": "stepcast.predict.fit",
+    "KinematicPredictor": "stepcast.predict.kinematic",
+    "LearnedPredictor": "stepcast.predict.linear",
+    "LinearFootstepModel": "stepcast.predict.linear",
+    "load_model": "stepcast.predict.model_file",
+    "save_model": "stepcast.predict.model_file",
+}
+__getattr__, __dir__ = exports(__name__, _EXPORTS)
 
 __all__ = [
     "CommandedPredictor",
