@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Install everything stepcast needs into .venv (idempotent): Debian's OSMesa for offscreen
 # rendering, then the package with its test and development extras. uv installs the packages:
-# 15 s against pip's 95 s for the same versions on a 2-core machine.
+# 15 s against pip's 95 s for the same versions on a 2-core machine. --compile-bytecode writes
+# their .pyc files once, at install: where Python may not write them later (PYTHONDONTWRITEBYTECODE,
+# as on the CI machine here), every process compiled scikit-learn, scipy and pandas from source
+# again (import sklearn.base: 8.6 s without, 3.6 s with; 35 s to compile them all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,6 +25,6 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
     echo "setup: creating .venv and installing stepcast[dev]" >&2
     "$PYTHON" -m venv .venv
     .venv/bin/python -m pip install -q uv
-    .venv/bin/uv pip install -q --python .venv/bin/python -e '.[dev]'
+    .venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e '.[dev]'
     echo "$want" > "$stamp"
 fi
