@@ -3,7 +3,7 @@
 # rendering, then the package with its test and development extras. uv installs the packages:
 # 15 s against pip's 95 s for the same versions on a 2-core machine. --compile-bytecode writes
 # their .pyc files once, at install: where Python may not write them later (PYTHONDONTWRITEBYTECODE,
-# as on the CI machine here), every process compiled scikit-learn, scipy and pandas from source
+# as in this sandbox's environment), every process compiled scikit-learn, scipy and pandas from source
 # again (import sklearn.base: 8.6 s without, 3.6 s with; 35 s to compile them all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
