@@ -153,7 +153,8 @@ def test_metrics_are_what_the_run_returned(quick_results):
     pd.testing.assert_frame_equal(read, table)
     assert about["config"] == json.loads(json.dumps(metrics["config"]))
     assert not table.duplicated(list(KEYS)).any()  # one number per name
-    for robot in ("ariane", "conny", "op3"):  # every robot is rows of the same sections
+    # every robot is rows of the same sections (the OP3 where its model file is found)
+    for robot in ("ariane", "conny", *(("op3",) if op3_available() else ())):
         assert {"prediction", "planning", "dead_reckoning"} <= set(
             table[table.robot == robot].section
         )
