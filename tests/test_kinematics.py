@@ -169,7 +169,7 @@ def test_an_unreachable_pose_is_counted_and_its_joints_reach_the_nearest_pose(rn
         return np.sum(((p_t - p) / 0.24) ** 2) + np.sum(turn**2)
 
     best = error(q)
-    assert q[3] == 0.0  # straight
+    assert 0.0 <= q[3] < 1e-9  # straight (its last step's rounding depends on the BLAS kernels)
     for dq in rng.normal(0, 1e-3, (200, 6)):
         moved = q + dq
         moved[3] = max(moved[3], 0.0)
