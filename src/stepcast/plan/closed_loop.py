@@ -8,6 +8,7 @@ the simulator.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -15,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stepcast.errors import FellError
+from stepcast.gait.cpg import LEGS
 from stepcast.geometry import wrap_angle
 from stepcast.plan.naive import naive_command, naive_partner
 from stepcast.plan.planner import MAX_STEPS, FootstepPlanner, check_target
@@ -33,6 +35,16 @@ class MeasuredStep(Protocol):
 
     @property
     def pose(self) -> NDArray[np.float64]: ...
+
+    @property
+    def on_ball(self) -> bool:
+        """Whether the landing foot came down on the ball (always False with no ball)."""
+        ...
+
+    @property
+    def touched_ball(self) -> bool:
+        """Whether the robot touched the ball during this step."""
+        ...
 
 
 class SteppingRobot(Protocol):
@@ -65,6 +77,10 @@ class Walk:
     first_plan: list[tuple[int, float, float, float]] = field(default_factory=list)
     final: tuple[float, float, float] | None = None  # the target foot's last landing
     fell: bool = False
+    #: a walk onto a ball (``moving``): its hit is the target foot coming down on the ball
+    ball: bool = False
+    on_ball: bool = False  # the target foot came down on the ball
+    touches: int = 0  # steps in which the robot touched the ball before its last
 
     @property
     def steps(self) -> int:
@@ -88,12 +104,17 @@ class Walk:
 
     @property
     def hit(self) -> bool:
-        return is_hit(self.position_error, self.yaw_error)
+        return self.on_ball if self.ball else is_hit(self.position_error, self.yaw_error)
 
     def describe(self) -> str:
         """One line: where the foot landed against the target, or the fall."""
         if self.fell:
             return f"the robot fell after {self.steps} steps"
+        if self.ball:
+            return (
+                f"the {LEGS[self.target_leg]} foot {'came down on' if self.hit else 'missed'} "
+                f"the ball after {self.steps} steps ({self.touches} touched it before)"
+            )
         return (
             f"landed {100 * self.position_error:.2f} cm and {math.degrees(self.yaw_error):.2f} deg "
             f"from the target after {self.steps} steps ({'hit' if self.hit else 'miss'}: "
@@ -113,19 +134,28 @@ def walk_to(
     target: ArrayLike,
     target_leg: int,
     max_steps: int = MAX_STEPS,
+    moving: Callable[[], ArrayLike] | None = None,
 ) -> Walk:
     """Walk ``robot`` to put ``target_leg`` on ``target``: with ``planner``, re-planning after
     every measured footstep; with ``planner=None``, the naive proportional controller. A walk that
     has not finished after ``max_steps`` (as long as the planner's own longest plan) ends there,
-    scored by the chosen foot's last landing."""
+    scored by the chosen foot's last landing.
+
+    ``moving``, where given, says where the target is now, and is asked before every step after
+    the first (a ball's target, ``plan.ball``): the walk is then onto a ball, and also ends when
+    the target foot comes down on it."""
     feet = robot.feet()
     target = check_target(target, feet, target_leg)
-    walk = Walk(tuple(float(v) for v in target), target_leg)
+    walk = Walk(tuple(float(v) for v in target), target_leg, ball=moving is not None)
     support = 1 - robot.swing_leg
     stopping = False
     partner = planner.partner_goal(target, target_leg) if planner is not None else None
     try:
         for _ in range(max_steps):
+            if moving is not None and walk.walked:
+                target = np.asarray(moving(), dtype=np.float64)
+                walk.target = tuple(float(v) for v in target)
+                partner = planner.partner_goal(target, target_leg) if planner is not None else None
             if planner is not None:
                 if not walk.first_plan:
                     plan = planner.plan(feet, support, robot.g, target, target_leg, check=False)
@@ -148,8 +178,12 @@ def walk_to(
             walk.walked.append((landing.leg, *landing.pose.tolist()))
             if landing.leg == target_leg:
                 walk.final = tuple(landing.pose.tolist())
+                if walk.ball and landing.on_ball:
+                    walk.on_ball = True
+                    break
                 if final and (planner is None or landing.leg == 1 - support_before):
                     break
+            walk.touches += int(walk.ball and landing.touched_ball)
     except FellError:
         walk.fell = True
         walk.final = None

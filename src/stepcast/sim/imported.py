@@ -37,6 +37,7 @@ from stepcast.robot.individuals import Individual
 from stepcast.robot.leg_map import LegMap, MjcfSource, Servo, guess_leg_joints, servo_group
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels, placed_marker_positions
 from stepcast.robot.skeleton import REP_AXES, LegChain, Skeleton
+from stepcast.sim.ball import Ball, add_ball
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
 log = logging.getLogger("stepcast")
@@ -804,14 +805,18 @@ def apply_imperfections(spec: mujoco.MjSpec, individual: Individual) -> None:
                 tendon.wrap_joint(f"{name}_gear", 1.0)
 
 
-def imported_model(individual: Individual, timestep: float = 0.002) -> mujoco.MjModel:
-    """The compiled MuJoCo model of an imported robot's individual."""
+def imported_model(
+    individual: Individual, timestep: float = 0.002, ball: Ball | None = None
+) -> mujoco.MjModel:
+    """The compiled MuJoCo model of an imported robot's individual, with ``ball`` where given."""
     source = individual.source
     assert source is not None
     check_source(source)
     spec, _ = normalized_spec(source)
     apply_imperfections(spec, individual)
     spec.option.timestep = timestep
+    if ball is not None:
+        add_ball(spec, ball)
     return compile_spec(spec, source.path)
 
 

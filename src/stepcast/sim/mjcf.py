@@ -23,6 +23,7 @@ from stepcast.gait.leg_interface import JOINT_NAMES
 from stepcast.robot.dimensions import RobotDimensions
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import MARKER_GROUPS, marker_labels
+from stepcast.sim.ball import Ball, add_ball
 from stepcast.sim.imported import imported_model
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
 
@@ -336,8 +337,15 @@ def matrix_quaternions(matrices: NDArray[np.float64]) -> NDArray[np.float64]:
     return out.reshape(*matrices.shape[:-1], 4)
 
 
-def load_model(individual: Individual, timestep: float = 0.002) -> mujoco.MjModel:
-    """Compile the MuJoCo model of ``individual`` (an imported robot's from its own MJCF file)."""
+def load_model(
+    individual: Individual, timestep: float = 0.002, ball: Ball | None = None
+) -> mujoco.MjModel:
+    """Compile the MuJoCo model of ``individual`` (an imported robot's from its own MJCF file),
+    with ``ball`` in its world where given (``ball.add_ball``)."""
     if individual.source is not None:
-        return imported_model(individual, timestep)
-    return mujoco.MjModel.from_xml_string(build_mjcf(individual, timestep))
+        return imported_model(individual, timestep, ball)
+    if ball is None:
+        return mujoco.MjModel.from_xml_string(build_mjcf(individual, timestep))
+    spec = mujoco.MjSpec.from_string(build_mjcf(individual, timestep))
+    add_ball(spec, ball)
+    return spec.compile()

@@ -35,6 +35,7 @@ from stepcast.geometry import quat_yaw, wrap_angle
 from stepcast.robot.dimensions import NOMINAL
 from stepcast.robot.individuals import Individual
 from stepcast.robot.kinematics import BodyPlan, joint_angles, solved_legs
+from stepcast.sim.ball import Ball
 from stepcast.sim.imported import hold_posture
 from stepcast.sim.imu import Imu
 from stepcast.sim.mjcf import DataGather, ModelIndex, load_model, matrix_quaternions
@@ -256,9 +257,10 @@ class Body:
         individual: Individual,
         sim: SimulationConfig,
         imu_rng: np.random.Generator | None = None,
+        ball: Ball | None = None,
     ) -> None:
         self.sim = sim
-        self.model = load_model(individual, sim.physics_dt)
+        self.model = load_model(individual, sim.physics_dt, ball)
         self.index = ModelIndex.of(self.model)
         self.data = mujoco.MjData(self.model)
         self.qpos_standing = standing_pose(individual, self.model, self.index)
@@ -280,6 +282,8 @@ class Body:
         self.phase = 0.0  # the phase of the last tick [rad]
         self.phase_offset = 0.0  # what timing feedback has added to the schedule's phase [rad]
         self.phase_per_tick = math.pi * individual.gait.step_frequency * sim.gait_dt
+        #: called with the data after every physics step, where set (``walker.BallContacts``)
+        self.watch: Callable[[mujoco.MjData], None] | None = None
         if individual.gait.feedback:
             self.feedback = AttitudeFeedback(individual.gait.feedback_gains, sim.gait_dt)
             self.imu = Imu(
@@ -349,8 +353,14 @@ class Body:
             self._ctrl[:] = self.setpoint
         else:
             data.ctrl[self.index.actuators] = self.setpoint
+        watch = self.watch
         for c in range(self.chunks):
-            mujoco.mj_step(model, data, nstep=self.chunk)
+            if watch is None:
+                mujoco.mj_step(model, data, nstep=self.chunk)
+            else:  # a touch can last less than a tick (a toe meeting a ball)
+                for _ in range(self.chunk):
+                    mujoco.mj_step(model, data)
+                    watch(data)
             if frames is not None:
                 frames[c] = data.site_xpos[self.index.marker_sites]
 

@@ -5,6 +5,11 @@
 measured footstep. A footstep is measured when a sole lands (``truth.TouchdownDetector``, the
 simulator's ground truth one tick at a time); its pose is read at the foot marker group's
 centroid, with the motion-capture noise of ``noise`` and ``yaw_noise``.
+
+With a ball in the world (``ball.Ball``), the capture sees the ball as it sees a marker (its
+centre, with the same noise), and each landing says whether the robot touched the ball during
+its step and whether the landing foot came down on it: touched it while its sole was coming
+down (lower than a physics step before), checked after every physics step.
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ from stepcast.gait.cpg import LEGS, leg_phases
 from stepcast.geometry import quat_rotate, quat_yaw
 from stepcast.robot.individuals import Individual
 from stepcast.robot.markers import foot_centroid_offset
+from stepcast.sim.ball import NAME as BALL_NAME
+from stepcast.sim.ball import Ball
+from stepcast.sim.mjcf import model_id
 from stepcast.sim.simulator import Body, SimulationConfig, gait_activity, gait_schedule
 from stepcast.sim.truth import TouchdownDetector, min_airborne_ticks
 
@@ -39,6 +47,8 @@ class Landing:
     y: float
     yaw: float  # [rad]
     command: tuple[float, float, float]  # the command the gait used at touch-down
+    on_ball: bool = False  # the landing foot came down on the ball during this step
+    touched_ball: bool = False  # any part of the robot touched the ball during this step
 
     @property
     def pose(self) -> NDArray[np.float64]:
@@ -55,6 +65,7 @@ class Walker:
         rng: np.random.Generator | None = None,
         noise: float = 0.0005,
         yaw_noise: float = math.radians(0.3),
+        ball: Ball | None = None,
     ) -> None:
         self.individual = individual
         self.sim = sim or SimulationConfig()
@@ -62,7 +73,12 @@ class Walker:
         self.noise, self.yaw_noise = noise, yaw_noise  # [m], [rad]
         # the IMU of a gait with feedback draws from a child of ``rng``: the capture noise's
         # draws are those of the open loop
-        self.body = Body(individual, self.sim, self.rng.spawn(1)[0])
+        self.body = Body(individual, self.sim, self.rng.spawn(1)[0], ball)
+        self.ball = ball
+        self._contacts = None
+        if ball is not None:
+            self._contacts = BallContacts(self.body.model, self.body.index.sole_sites)
+            self.body.watch = self._contacts.update
         self.threshold = self.sim.contact_threshold * self.body.weight  # [N]
         self.g = np.zeros(3)  # the rate-limited command of the last tick
         self.phase = 0.0  # [rad]
@@ -112,7 +128,13 @@ class Walker:
             raise FellError(f"the robot fell at t = {self.time + self.sim.gait_dt:.2f} s")
         valid = self.ticks >= self.sim.warmup_ticks  # as a session's ground truth
         self.ticks += 1
-        return self.touchdowns.update(self.body.contact_force() > self.threshold, valid)
+        # a ball pressed against a sole is no touch-down: with a ball, the soles' floor contacts
+        force = (
+            self.body.contact_force()
+            if self._contacts is None
+            else self._contacts.floor_force(self.body.data)
+        )
+        return self.touchdowns.update(force > self.threshold, valid)
 
     def clone(self, rng: np.random.Generator | None = None) -> Walker:
         """An independent walker in exactly this state (the physics continues bit for bit the
@@ -135,6 +157,8 @@ class Walker:
         """Walk with ``command`` (rate-limited by the gait) until the next foot lands."""
         command = validate_command(command).reshape(3)
         start = self.time
+        if self._contacts is not None:
+            self._contacts.clear()
         # the gait of the ticks ahead, scheduled at once (the same numbers as tick by tick,
         # tests/test_walker.py); a step takes 1 / step_frequency s, a block holds a little more
         block = math.ceil(1.25 / (self.individual.gait.step_frequency * self.sim.gait_dt))
@@ -169,7 +193,35 @@ class Walker:
         point, quat = self._foot(leg)
         x, y = point[:2] + self.rng.normal(0.0, self.noise, 2)
         yaw = float(quat_yaw(quat)) + self.rng.normal(0.0, self.yaw_noise)
-        return Landing(self.time, leg, float(x), float(y), yaw, tuple(float(v) for v in self.g))
+        contacts = self._contacts
+        return Landing(
+            self.time,
+            leg,
+            float(x),
+            float(y),
+            yaw,
+            tuple(float(v) for v in self.g),
+            on_ball=contacts is not None and contacts.came_down[leg],
+            touched_ball=contacts is not None and contacts.touched,
+        )
+
+    def place_ball(self, x: float, y: float) -> None:
+        """Put the ball at rest on the floor at (``x``, ``y``) [m]."""
+        if self.ball is None or self._contacts is None:
+            raise ValueError("this walker has no ball in its world")
+        data, adr = self.body.data, self._contacts.qpos
+        data.qpos[adr : adr + 7] = (x, y, self.ball.radius, 1.0, 0.0, 0.0, 0.0)
+        data.qvel[self._contacts.dof : self._contacts.dof + 6] = 0.0
+        mujoco.mj_forward(self.body.model, data)
+
+    def ball_true(self) -> NDArray[np.float64]:
+        """The ball's centre (x, y) [m], as the simulator knows it."""
+        assert self._contacts is not None, "this walker has no ball in its world"
+        return self.body.data.xpos[self._contacts.body, :2].copy()
+
+    def ball_seen(self) -> NDArray[np.float64]:
+        """The ball's centre (x, y) [m] as the motion capture sees it (its noise)."""
+        return self.ball_true() + self.rng.normal(0.0, self.noise, 2)
 
     def feet(self) -> NDArray[np.float64]:
         """True poses (x, y, yaw) of both feet now, ``cpg.LEGS`` order, at their marker centroids."""
@@ -180,4 +232,71 @@ class Walker:
         return out
 
 
-__all__ = ["LEGS", "Landing", "Walker"]
+class BallContacts:
+    """Which parts of the robot touch the ball, physics step by physics step, since ``clear``."""
+
+    def __init__(self, model: mujoco.MjModel, soles: NDArray[np.int64]) -> None:
+        self.soles = soles  # the sole sites, ``cpg.LEGS`` order
+        self.sole_z = np.zeros(2)  # their heights a physics step before [m]
+        self.body = model_id(model, mujoco.mjtObj.mjOBJ_BODY, BALL_NAME)
+        self.geom = model_id(model, mujoco.mjtObj.mjOBJ_GEOM, BALL_NAME)
+        joint = model_id(model, mujoco.mjtObj.mjOBJ_JOINT, BALL_NAME)
+        self.qpos, self.dof = int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
+        feet = [model_id(model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_foot") for leg in LEGS]
+        # each geom's leg, where it belongs to a foot or a body below it; -1 elsewhere
+        self.leg_of_geom = np.full(model.ngeom, -1)
+        for g in range(model.ngeom):
+            b = int(model.geom_bodyid[g])
+            while b > 0 and b not in feet:
+                b = int(model.body_parentid[b])
+            self.leg_of_geom[g] = feet.index(b) if b in feet else -1
+        self.world = model.geom_bodyid == 0  # the floor and anything else fixed to the world
+        self.model = model
+        self._force = np.zeros(6)
+        self.clear()
+
+    def clear(self) -> None:
+        self.touched = False
+        self.came_down = [False, False]  # per foot: touched the ball while coming down
+
+    def floor_force(self, data: mujoco.MjData) -> NDArray[np.float64]:
+        """The normal force of the floor (and anything fixed to the world) on each foot now [N],
+        ``cpg.LEGS`` order: what the soles' touch sensors read without a ball in the world
+        (tests/test_ball.py)."""
+        out = np.zeros(2)
+        for i in range(data.ncon):
+            a, b = data.contact.geom[i]
+            leg = (
+                self.leg_of_geom[b]
+                if self.world[a]
+                else self.leg_of_geom[a]
+                if self.world[b]
+                else -1
+            )
+            if leg >= 0:
+                mujoco.mj_contactForce(self.model, data, i, self._force)
+                out[leg] += self._force[0]
+        return out
+
+    def update(self, data: mujoco.MjData) -> None:
+        z = data.site_xpos[self.soles, 2]
+        down = z < self.sole_z
+        self.sole_z = z.copy()
+        n = data.ncon
+        if n == 0:
+            return
+        pairs = data.contact.geom[:n]
+        mine = (pairs == self.geom).any(axis=1)
+        if not mine.any():
+            return
+        for a, b in pairs[mine]:
+            other = int(b if a == self.geom else a)
+            if self.world[other]:
+                continue
+            self.touched = True
+            leg = int(self.leg_of_geom[other])
+            if leg >= 0 and down[leg]:
+                self.came_down[leg] = True
+
+
+__all__ = ["LEGS", "BallContacts", "Landing", "Walker"]
