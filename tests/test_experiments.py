@@ -18,6 +18,7 @@ from stepcast.report.feedback import COMPARED
 from stepcast.report.reproduce import ReproduceConfig, reproduce
 from stepcast.report.tables import (
     KEYS,
+    OPEN_LOOP,
     TABLES_FORMAT,
     about_run,
     metrics_document,
@@ -244,10 +245,27 @@ def test_feedback_beside_the_open_loop(quick_results):
     assert "## Trunk-attitude feedback beside the open loop" in (out / "report.md").read_text()
 
 
+def test_the_run_steps_on_tennis_balls_and_reports_it(quick_results):
+    """Issue 29: every method walks onto a real ball on ariane and conny (with feedback) and the
+    OP3 (open loop, where its model is found); each walk is a row of ball.parquet, the report
+    has the section, and the tennis-ball claim is judged on those walks."""
+    out, metrics = quick_results
+    robots = ["ariane", "conny"] + (["op3"] if op3_available() else [])
+    rows = pd.read_parquet(out / "ball.parquet")
+    assert sorted(rows["robot"].unique()) == robots
+    assert len(rows) == len(robots) * 3 * ReproduceConfig.quick().ball_placements
+    assert (rows["touches"] >= 0).all() and rows["hit"].dtype == bool
+    assert {r["mode"] for r in metrics["ball"]["robots"].values()} <= {"feedback", OPEN_LOOP}
+    report = (out / "report.md").read_text()
+    assert "## Stepping on a tennis ball (beyond the paper)" in report
+    assert "came down on a tennis ball" in report  # the claim's rule
+
+
 def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path, monkeypatch):
     """Issue 13: with feedback off, metrics.json of the paper's experiments is the same, bit for
-    bit: everything but the feedback section. Run in this process, against the fixture's run on
-    a local cluster: the engine does not change a bit either."""
+    bit: everything but the feedback section and the tennis ball's (walked with feedback where
+    the run has it, open loop without). Run in this process, against the fixture's run on a
+    local cluster: the engine does not change a bit either."""
     from stepcast.engine import Engine
     from stepcast.report import document
 
@@ -261,7 +279,8 @@ def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_pat
     )
     assert "feedback" not in off.metrics and "imported" not in off.metrics
     off.metrics["config"].pop("imported")
-    expected = {k: v for k, v in metrics.items() if k not in ("feedback", "imported")}
+    assert {r["mode"] for r in off.metrics.pop("ball")["robots"].values()} == {OPEN_LOOP}
+    expected = {k: v for k, v in metrics.items() if k not in ("feedback", "imported", "ball")}
     expected["config"] = {k: v for k, v in metrics["config"].items() if k != "imported"}
     assert json.dumps(off.metrics) == json.dumps(expected)
 
@@ -367,7 +386,7 @@ def _set(table, value, low, high, **keys):
 def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
     """Issue 26: the report's verdicts and sentences come from the numbers. Each result below is
     set one way, then the opposite way, and the claim or the sentence must turn with it."""
-    from stepcast.report.claims import CONFIRMED, REFUTED, paper_claims
+    from stepcast.report.claims import CONFIRMED, REFUTED, UNDECIDED, paper_claims
     from stepcast.report.document import _drift_limits, _prediction
 
     def prediction(t, about):  # the sections that hold the sentences (the whole report: 2 s)
@@ -407,6 +426,12 @@ def test_verdicts_and_sentences_turn_with_the_numbers(quick_results):
     keys = {"section": "lines", "target": "yaw", "metric": "slope"}
     assert claim(_set(table, 1.02, np.nan, np.nan, **keys), "The yaw map").verdict == CONFIRMED
     assert claim(_set(table, 0.5, np.nan, np.nan, **keys), "The yaw map").verdict == REFUTED
+
+    keys = {"section": "ball", "model": "planner, learned model", "metric": "hit_share"}
+    ball = "Accurate enough to plan steps onto a tennis ball"
+    assert claim(_set(table, 0.97, 0.92, 0.99, **keys), ball).verdict == CONFIRMED
+    assert claim(_set(table, 0.93, 0.86, 0.97, **keys), ball).verdict == UNDECIDED
+    assert claim(_set(table, 0.8, 0.7, 0.88, **keys), ball).verdict == REFUTED
 
     # prose: random folds flatter the lines, or they do not
     keys = {

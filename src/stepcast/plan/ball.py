@@ -21,10 +21,10 @@ from stepcast.geometry import Pose, midpose, rotate
 from stepcast.plan.closed_loop import SteppingRobot, Walk, walk_to
 from stepcast.plan.planner import FootstepPlanner
 
-#: How far the landing foot's toe reaches into the ball, were the ball not there [m]. The
-#: robots here lift a foot 2-4 cm, the ball is 6.7 cm tall: no foot can come down on top of it,
-#: so the foot is aimed to meet it with its front while it comes down. Chosen on 20 placements
-#: of seed 5 on ariane with the kinematic planner (1, 2, 3 cm: 18, 19, 18 hits; 4 cm: 15).
+#: How far the landing foot's toe reaches into the ball, were the ball not there [m]. The ball
+#: (6.7 cm) is taller than these robots lift a foot (the OP3 about 1.8 cm): no foot can come
+#: down on top of it, so the foot is aimed to meet it with its front while it comes down.
+#: Chosen on placements of seed 5 (``tools/ball_aim.py``; docs/planning.md has the table).
 TOE_OVERLAP = 0.02
 
 

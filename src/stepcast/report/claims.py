@@ -20,6 +20,7 @@ from stepcast.plan.closed_loop import HIT_POSITION
 from stepcast.report.tables import one, select
 
 CONFIRMED, REFUTED, NOT_COMPARABLE = "confirmed", "refuted", "not comparable"
+UNDECIDED = "undecided"  # a 95 % interval spans the claim's threshold
 
 #: the paper's numbers (Schmitz, Missura, Behnke, RoboCup 2010; ``shared/PAPER-NUMBERS.md``)
 PAPER_CV_ERROR_CM = 1.3
@@ -333,6 +334,8 @@ def _accuracy(t: pd.DataFrame) -> Claim:
 
 
 def _tennis_ball(t: pd.DataFrame) -> Claim:
+    if not select(t, section="ball").empty:
+        return _real_ball(t)
     rule = (
         f"confirmed if on every robot the learned planner's 95 % lower bound of hits (within "
         f"{100 * HIT_POSITION:g} cm and 5 deg) is at least {TENNIS_BALL_HITS:.0%} in some mode"
@@ -352,6 +355,31 @@ def _tennis_ball(t: pd.DataFrame) -> Claim:
     ours = "; ".join(parts)
     if short:
         return Claim(claim, "an open question", ours, REFUTED, f"not on {', '.join(short)}", rule)
+    return Claim(claim, "an open question", ours, CONFIRMED, "on every robot", rule)
+
+
+def _real_ball(t: pd.DataFrame) -> Claim:
+    """The tennis-ball claim where a real ball lay in the world (``report.planning``, ball)."""
+    rule = (
+        "confirmed if on every robot the learned planner's 95 % interval of walks whose foot came "
+        f"down on a tennis ball lies at or above {TENNIS_BALL_HITS:.0%}, refuted if on some robot "
+        "it lies below, undecided otherwise"
+    )
+    claim = "Accurate enough to plan steps onto a tennis ball (future work)"
+    rows = select(t, section="ball", model="planner, learned model", metric="hit_share")
+    parts, below, spans = [], [], []
+    for r in rows.itertuples():
+        parts.append(f"{r.robot} {interval_text(pd.Series(r._asdict()), 0, 100)} % ({r.mode})")
+        if r.high < TENNIS_BALL_HITS:
+            below.append(r.robot)
+        elif not r.low >= TENNIS_BALL_HITS:
+            spans.append(r.robot)
+    ours = "; ".join(parts)
+    if below:
+        return Claim(claim, "an open question", ours, REFUTED, f"not on {', '.join(below)}", rule)
+    if spans:
+        reason = f"the intervals of {', '.join(spans)} include {TENNIS_BALL_HITS:.0%}"
+        return Claim(claim, "an open question", ours, UNDECIDED, reason, rule)
     return Claim(claim, "an open question", ours, CONFIRMED, "on every robot", rule)
 
 

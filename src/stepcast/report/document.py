@@ -8,6 +8,7 @@ by ``write_figures`` and placed next to their tables.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
@@ -17,11 +18,13 @@ import numpy as np
 import pandas as pd
 
 from stepcast.intervals import BLOCK_SECONDS, RESAMPLES, compare
+from stepcast.plan.ball import TOE_OVERLAP
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
 from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS
 from stepcast.report.claims import PAPER_TABLE_1, interval_text, number_text, paper_claims
 from stepcast.report.planning import METHODS, TARGET_DISTANCE
 from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP, one, select
+from stepcast.sim.ball import TENNIS_BALL
 
 if TYPE_CHECKING:
     from stepcast.report.results import Results
@@ -577,6 +580,60 @@ def _limits_sentence(lim: pd.DataFrame, robot: str) -> list[str]:
     return ["", " ".join(out), ""] if out else []
 
 
+def _ball(t: pd.DataFrame, about: dict) -> list[str]:
+    """The walks onto a tennis ball: each method's hits, clean hits, touches, falls, steps."""
+    ball = select(t, section="ball")
+    if ball.empty:
+        return []
+    low, high = TARGET_DISTANCE
+    rows, pairs = [], []
+    for (robot, mode), mine in ball.groupby(["robot", "mode"], sort=False):
+        for method in [m for m in METHODS if (mine["model"] == m).any()]:
+            at = select(mine, model=method)
+            v = functools.partial(one, at)
+            rows.append(
+                [robot, mode, method, interval_text(v(metric="hit_share"), 0, 100),
+                 interval_text(v(metric="clean_hit_share"), 0, 100),
+                 number_text(100 * v(metric="touched_share")["value"], 0),
+                 f"{v(metric='falls')['value']:.0f}", number_text(v(metric="steps_median")["value"], 0)]
+            )  # fmt: skip
+        for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
+            pairs.append([robot, mode, r.model, interval_text(pd.Series(r._asdict()), 0, 100, sign=True),
+                          _verdict(pd.Series(r._asdict()), lower_is_better=False)])  # fmt: skip
+    return [
+        "",
+        "## Stepping on a tennis ball (beyond the paper)",
+        "",
+        f"A tennis ball ({100 * TENNIS_BALL.diameter:g} cm, {1000 * TENNIS_BALL.mass:g} g, rolling "
+        f"on the field) at each of the first {about['config']['ball_placements']} planning "
+        f"targets' positions ({low:g}-{high:g} m away); the robot walks to bring a foot down on "
+        "it, re-planned from every measured footstep and the ball as the capture sees it before "
+        "each step. The planners choose the foot whose plan needs fewer steps, the naive "
+        "controller the foot on the ball's side. The ball is taller than these robots lift a "
+        "foot, so no foot lands on top of it: a hit is the chosen foot touching the ball while "
+        "it comes down (the simulator's contacts, every physics step), aimed to meet it with "
+        f"the toe ({100 * TOE_OVERLAP:g} cm into it). A clean hit touched it with nothing "
+        "before (a push moves the ball, and the walk follows it); a fall is a miss. Hits with "
+        "the exact binomial 95 % interval.",
+        *_table(
+            [
+                "robot",
+                "mode",
+                "method",
+                "hit [%]",
+                "clean hit [%]",
+                "touched it before [% of walks]",
+                "falls",
+                "steps (median)",
+            ],
+            rows,
+        ),
+        "Methods on the same placements: the difference of hit shares [percentage points] with "
+        "the paired bootstrap interval over placements.",
+        *_table(["robot", "mode", "A vs B", "A - B [pp]", "verdict"], pairs),
+    ]
+
+
 def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
     """One section of the report, in reading order (long on purpose: its tables and its
     sentences, each made from the rows it reads)."""
@@ -865,6 +922,7 @@ def report_markdown(
         _step_size(table, shown),
         _dead_reckoning(table, shown),
         _planning(table, about, shown),
+        _ball(table, about),
         _feedback(table, about, shown),
         _detection(table),
         _choices(),

@@ -13,11 +13,13 @@ from stepcast.atomic import atomic_directory, write_json
 from stepcast.engine import Engine
 from stepcast.gait.cpg import LEGS
 from stepcast.intervals import mean_interval, share_interval
+from stepcast.plan.ball import aim_behind, step_on_ball
 from stepcast.plan.closed_loop import TIGHTER_CM, Walk, is_hit, walk_to
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig, check_target
 from stepcast.predict.base import Predictor
 from stepcast.robot.individuals import Individual
+from stepcast.sim.ball import Ball
 from stepcast.sim.robots import load_robot
 from stepcast.sim.walker import Walker
 
@@ -55,21 +57,35 @@ def _walks(
     targets, each walk from a clone of the ``settled`` walker."""
     out = []
     for i, (target, leg) in enumerate(zip(targets, legs, strict=True), start=first):
-        walk = walk_to(settled.clone(np.random.default_rng([seed, i])), planner, target, int(leg))
-        out.append(
-            {
-                "robot": robot,
-                "method": method,
-                "target": i,
-                "leg": int(leg),
-                "steps": walk.steps,
-                "position_error": walk.position_error,
-                "yaw_error": walk.yaw_error,
-                "hit": walk.hit,
-                "fell": walk.fell,
-            }
-        )
+        walker = settled.clone(np.random.default_rng([seed, i]))
+        if settled.ball is None:
+            walk = walk_to(walker, planner, target, int(leg))
+        else:  # the ball lies where the target is; the foot is the planner's choice
+            walker.place_ball(target[0], target[1])
+            walk = _onto_ball(walker, planner)
+        row = {
+            "robot": robot,
+            "method": method,
+            "target": i,
+            "leg": walk.target_leg,
+            "steps": walk.steps,
+            "position_error": walk.position_error,
+            "yaw_error": walk.yaw_error,
+            "hit": walk.hit,
+            "fell": walk.fell,
+        }
+        if walk.ball:
+            row["touches"] = walk.touches
+        out.append(row)
     return out
+
+
+def _onto_ball(walker: Walker, planner: FootstepPlanner | None) -> Walk:
+    """``plan.ball.step_on_ball`` with the walker's feet and ball."""
+    assert walker.ball is not None
+    centroids = [offset[:2] for offset in walker.offsets]  # the capture's marker centroids
+    behind = aim_behind(walker.individual.dimensions.foot_length, walker.ball.radius)
+    return step_on_ball(walker, planner, centroids, behind=behind)
 
 
 def evaluate_planning(
@@ -82,9 +98,13 @@ def evaluate_planning(
     methods: tuple[str, ...] = METHODS,
     command_limit: float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    ball: Ball | None = None,
 ) -> list[dict[str, object]]:
     """Every method on the same ``n_targets`` random targets for each robot, as tasks on
     ``engine``; the same rows on any engine; ``progress(done, total)`` as the tasks finish.
+    With ``ball``, a ball lies at each target's position and the walk is to step on it
+    (``plan.ball``): a hit is the foot coming down on it, and each row counts the steps that
+    touched it before (``touches``).
 
     Args:
         predictors: per robot, ``{"learned": ..., "kinematic": ...}`` predictors.
@@ -101,7 +121,7 @@ def evaluate_planning(
     """
     engine = engine or Engine()
     jobs = planning_jobs(
-        predictors, n_targets, seed, config, individuals, methods, command_limit, engine
+        predictors, n_targets, seed, config, individuals, methods, command_limit, engine, ball
     )
     return [row for part in engine.map(_walks, jobs, progress) for row in part]
 
@@ -115,6 +135,7 @@ def planning_jobs(
     methods: tuple[str, ...] = METHODS,
     command_limit: float | None = None,
     engine: Engine | None = None,
+    ball: Ball | None = None,
 ) -> list[tuple]:
     """The evaluation's jobs for ``_walks``, each planner built once and each robot settled once
     (and shared with ``engine``'s workers once)."""
@@ -123,7 +144,7 @@ def planning_jobs(
     jobs = []
     for robot, preds in predictors.items():
         individual = (individuals or {}).get(robot) or load_robot(robot)
-        settled = engine.share(Walker(individual))  # each walk clones it, with its own noise
+        settled = engine.share(Walker(individual, ball=ball))  # each walk clones it
         for method, key in zip(METHODS, ("learned", "kinematic", None), strict=True):
             if method not in methods:
                 continue
@@ -169,6 +190,31 @@ def _method_summary(mine: list[dict[str, object]]) -> dict[str, object]:
         "yaw_p95_deg": float(np.percentile(yaw, 95)) if len(yaw) else math.nan,
         "steps_median": float(np.median([r["steps"] for r in mine])),
     }
+
+
+def summarise_ball(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
+    """Per robot and method, walks onto a ball: the share whose foot came down on it (exact
+    binomial interval), the share that did so without touching it before, falls, steps."""
+    out: dict[str, dict[str, dict[str, object]]] = {}
+    for robot in sorted({r["robot"] for r in rows}):
+        out[robot] = {}
+        for method in METHODS:
+            mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
+            if not mine:
+                continue
+            hits = sum(r["hit"] for r in mine)
+            clean = sum(r["hit"] and r["touches"] == 0 for r in mine)
+            out[robot][method] = {
+                "placements": len(mine),
+                "hit_share": hits / len(mine),
+                "hit_share_ci": list(share_interval(hits, len(mine))[1:]),
+                "clean_hit_share": clean / len(mine),
+                "clean_hit_share_ci": list(share_interval(clean, len(mine))[1:]),
+                "touched_share": float(np.mean([r["touches"] > 0 for r in mine])),
+                "falls": int(sum(r["fell"] for r in mine)),
+                "steps_median": float(np.median([r["steps"] for r in mine])),
+            }
+    return out
 
 
 def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:

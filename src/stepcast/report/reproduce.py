@@ -360,6 +360,55 @@ def run_feedback(
     return Feedback(metrics, feedback_steps, planning)
 
 
+def run_ball(
+    footprint: dict[str, FittedModel],
+    individuals: dict[str, Individual],
+    imported: tuple[str, ...],
+    config: ReproduceConfig,
+    models_folder: Path,
+    engine: Engine | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Planning, dict[str, dict[str, str]]]:
+    """Every method stepping onto a tennis ball (``planning.evaluate_planning`` with a ball):
+    ``config.robots`` with feedback where the run has it (their learned models fitted on those
+    steps) and the first of ``imported``, open loop; returns the walks and, per robot, its group
+    and mode (``metrics["ball"]["robots"]``)."""
+    from stepcast.predict.model_file import load_model
+    from stepcast.report.planning import evaluate_planning, summarise_ball
+    from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP
+    from stepcast.sim.ball import TENNIS_BALL
+
+    walkers, predictors, about = {}, {}, {}
+    _, target = PLANNING_MODEL
+    for robot, individual in individuals.items():
+        if config.feedback:
+            individual = individual.with_feedback()
+            path = models_folder / f"{robot}-{FEEDBACK_SUFFIX}-{target}.json"
+            learned = load_model(path, individual.gait)
+        else:
+            learned = footprint[robot].predictor
+        walkers[robot] = individual
+        predictors[robot] = {"learned": learned}
+        about[robot] = {"group": DESIGNED, "mode": FEEDBACK if config.feedback else OPEN_LOOP}
+    for robot in imported[:1]:
+        walkers[robot] = load_robot(robot)
+        path = models_folder / f"{file_stem(robot)}-{target}.json"
+        predictors[robot] = {"learned": load_model(path, walkers[robot].gait)}
+        about[robot] = {"group": IMPORTED, "mode": OPEN_LOOP}
+    for robot, individual in walkers.items():
+        predictors[robot]["kinematic"] = KinematicPredictor(individual.gait, individual.dimensions)
+    rows = evaluate_planning(
+        predictors,
+        config.ball_placements,
+        config.seed,
+        engine,
+        individuals=walkers,
+        progress=progress,
+        ball=TENNIS_BALL,
+    )
+    return Planning(summarise_ball(rows), rows), about
+
+
 def imported_robots(config: ReproduceConfig) -> tuple[str, ...]:
     """``config.imported``, or none with one line on stderr where the OP3's model is not found."""
     from stepcast.sim.robots import OP3_HINT, op3_available
@@ -473,6 +522,7 @@ def _metrics(
     planning: Planning,
     feedback: Feedback | None,
     imported: Imported | None,
+    ball: tuple[Planning, dict[str, dict[str, str]]] | None = None,
 ) -> dict[str, object]:
     """Every measured number, nested by experiment (``Results.metrics``); ``report.tables.tidy``
     makes ``metrics.json`` and ``tables.parquet`` of it (``docs/metrics.md``)."""
@@ -491,6 +541,7 @@ def _metrics(
             "planning": planning.metrics(),
             **({"feedback": feedback.metrics} if feedback is not None else {}),
             **({"imported": imported.metrics} if imported else {}),
+            **({"ball": {**ball[0].metrics(), "robots": ball[1]}} if ball else {}),
         }
     )
 
@@ -567,13 +618,20 @@ def reproduce(
             )
             feedback.metrics["detection"] = extracted[1][1]
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
-        metrics = _metrics(config, extracted[0], steps, experiments, planning, feedback, found)
+        ball = None
+        if config.ball_placements:
+            of_ball = (footprint, individuals, imported if found else (), config, tmp / "models")
+            ball = stages.run("ball", lambda: run_ball(*of_ball, engine, stages.progress("ball")))
+            write_table(pd.DataFrame(ball[0].rows), tmp / "ball.parquet")
+        metrics = _metrics(
+            config, extracted[0], steps, experiments, planning, feedback, found, ball
+        )
         table = tidy(metrics)
         write_table(table, tmp / "tables.parquet")
         write_json(tmp / "metrics.json", metrics_document(table, about_run(metrics)))
         results = Results(
             config, metrics, steps, gaits, experiments, planning, stages.times, feedback, found,
-            table,
+            ball[0] if ball else None, table,
         )  # fmt: skip
         stages.run("figures", lambda: write_figures(tmp / "figures", results))
         stages.times["total"] = time.perf_counter() - total_start
@@ -636,6 +694,7 @@ def study(
         seed=seed,
         robots=(individual.name,),
         planning_targets=targets,
+        ball_placements=targets,
         feedback=False,
         imported=(),
     )

@@ -32,6 +32,9 @@ class ReproduceConfig:
     transfer_steps: int = 500
     learning_sizes: tuple[int, ...] = (20, 50, 100, 200, 500, 1000)
     planning_targets: int = 100  # random targets per robot for the footstep planner
+    #: tennis balls per robot and method to step on (at the first targets' positions): ariane and
+    #: conny (with feedback where the run has it) and the first imported robot
+    ball_placements: int = 100
     #: also walk every robot with trunk-attitude feedback (the shipped gains) and report it beside
     #: the open loop; its settings are in ``metrics["feedback"]``, not in ``metrics["config"]``
     feedback: bool = True
@@ -60,6 +63,7 @@ class ReproduceConfig:
             transfer_steps=100,
             learning_sizes=(20, 50, 100),
             planning_targets=2,
+            ball_placements=2,
         )
 
 
@@ -138,6 +142,7 @@ class Results:
     times: dict[str, float]  # [s] per stage
     feedback: Feedback | None = None  # with ``config.feedback``
     imported: Imported | None = None  # with ``config.imported`` and their model found
+    ball: Planning | None = None  # the walks onto a tennis ball, with ``config.ball_placements``
     #: every number of ``metrics``, a row each (``report.tables``): what the report renders
     table: pd.DataFrame = dataclasses.field(default_factory=pd.DataFrame)
 

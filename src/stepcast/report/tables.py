@@ -197,6 +197,20 @@ def _planning(summary: dict, comparisons: dict, group: str, mode: str) -> Iterat
                               **keys)  # fmt: skip
 
 
+def _ball(ball: dict) -> Iterator[dict]:
+    for robot, methods in ball["summary"].items():
+        keys = {"section": "ball", "robot": robot, **ball["robots"][robot]}
+        for method, r in methods.items():
+            n = r["placements"]
+            for metric in ("hit_share", "clean_hit_share"):
+                yield _row(metric, r[metric], n, r[f"{metric}_ci"], model=method, **keys)
+            for metric in ("touched_share", "falls", "steps_median"):
+                yield _row(metric, r[metric], n, model=method, **keys)
+        for name, c in ball["comparisons"].get(robot, {}).items():
+            yield _difference(name, c["hit_share_difference"], c["targets"], "hit_share_difference",
+                              **keys)  # fmt: skip
+
+
 def _detection(detection: dict, group: str, mode: str) -> Iterator[dict]:
     for session, d in detection.items():
         keys = {"section": "detection", "group": group, "robot": d["robot"], "mode": mode}
@@ -266,6 +280,8 @@ def tidy(metrics: dict) -> pd.DataFrame:
         rows += list(_feedback(metrics["feedback"]))
     if metrics.get("imported") is not None:
         rows += list(_group(metrics["imported"], IMPORTED))
+    if metrics.get("ball") is not None:
+        rows += list(_ball(metrics["ball"]))
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     duplicated = table.duplicated(list(KEYS))
     if duplicated.any():  # a flattening bug: two numbers under one name
