@@ -77,7 +77,8 @@ class Walker:
         self.ball = ball
         self._contacts = None
         if ball is not None:
-            self._contacts = BallContacts(self.body.model, self.body.index.sole_sites)
+            height = float(self.body.qpos_standing[2])
+            self._contacts = BallContacts(self.body.model, self.body.index.sole_sites, height)
             self.body.watch = self._contacts.update
         self.threshold = self.sim.contact_threshold * self.body.weight  # [N]
         self.g = np.zeros(3)  # the rate-limited command of the last tick
@@ -235,22 +236,26 @@ class Walker:
 class BallContacts:
     """Which parts of the robot touch the ball, physics step by physics step, since ``clear``."""
 
-    def __init__(self, model: mujoco.MjModel, soles: NDArray[np.int64]) -> None:
+    def __init__(self, model: mujoco.MjModel, soles: NDArray[np.int64], height: float) -> None:
         self.soles = soles  # the sole sites, ``cpg.LEGS`` order
-        self.sole_z = np.zeros(2)  # their heights a physics step before [m]
+        self.sole_z = (0.0, 0.0)  # their heights a physics step before [m]
         self.body = model_id(model, mujoco.mjtObj.mjOBJ_BODY, BALL_NAME)
         self.geom = model_id(model, mujoco.mjtObj.mjOBJ_GEOM, BALL_NAME)
         joint = model_id(model, mujoco.mjtObj.mjOBJ_JOINT, BALL_NAME)
         self.qpos, self.dof = int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
+        #: the squared distance from a sole beyond which nothing of the robot touches the ball:
+        #: ``height`` (the trunk's, standing [m]) and the ball's radius [m^2]
+        self.reach_sq = (height + float(model.geom_size[self.geom, 0])) ** 2
         feet = [model_id(model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_foot") for leg in LEGS]
-        # each geom's leg, where it belongs to a foot or a body below it; -1 elsewhere
-        self.leg_of_geom = np.full(model.ngeom, -1)
+        # each geom's leg, where it belongs to a foot or a body below it (-1 elsewhere), and
+        # whether it is fixed to the world (the floor); lists, for the code of every tick
+        self._leg_of_geom = []
         for g in range(model.ngeom):
             b = int(model.geom_bodyid[g])
             while b > 0 and b not in feet:
                 b = int(model.body_parentid[b])
-            self.leg_of_geom[g] = feet.index(b) if b in feet else -1
-        self.world = model.geom_bodyid == 0  # the floor and anything else fixed to the world
+            self._leg_of_geom.append(feet.index(b) if b in feet else -1)
+        self._world = (model.geom_bodyid == 0).tolist()
         self.model = model
         self._force = np.zeros(6)
         self.clear()
@@ -264,37 +269,32 @@ class BallContacts:
         ``cpg.LEGS`` order: what the soles' touch sensors read without a ball in the world
         (tests/test_ball.py)."""
         out = np.zeros(2)
-        for i in range(data.ncon):
-            a, b = data.contact.geom[i]
-            leg = (
-                self.leg_of_geom[b]
-                if self.world[a]
-                else self.leg_of_geom[a]
-                if self.world[b]
-                else -1
-            )
+        world, leg_of = self._world, self._leg_of_geom  # lists: this runs every tick
+        for i, (a, b) in enumerate(data.contact.geom[: data.ncon].tolist()):
+            leg = leg_of[b] if world[a] else leg_of[a] if world[b] else -1
             if leg >= 0:
                 mujoco.mj_contactForce(self.model, data, i, self._force)
                 out[leg] += self._force[0]
         return out
 
     def update(self, data: mujoco.MjData) -> None:
-        z = data.site_xpos[self.soles, 2]
-        down = z < self.sole_z
-        self.sole_z = z.copy()
-        n = data.ncon
-        if n == 0:
+        (lx, ly, lz), (rx, ry, rz) = data.site_xpos[self.soles].tolist()
+        down = (lz < self.sole_z[0], rz < self.sole_z[1])
+        self.sole_z = (lz, rz)
+        # nothing of a walking robot reaches farther from its soles than it stands tall: beyond
+        # that, no contact of the ball with it needs looking for (most physics steps of a walk)
+        bx, by = data.xpos[self.body, :2].tolist()
+        near = min((lx - bx) ** 2 + (ly - by) ** 2, (rx - bx) ** 2 + (ry - by) ** 2)
+        if near > self.reach_sq:
             return
-        pairs = data.contact.geom[:n]
-        mine = (pairs == self.geom).any(axis=1)
-        if not mine.any():
-            return
-        for a, b in pairs[mine]:
-            other = int(b if a == self.geom else a)
-            if self.world[other]:
+        for a, b in data.contact.geom[: data.ncon].tolist():
+            if self.geom not in (a, b):
+                continue
+            other = b if a == self.geom else a
+            if self._world[other]:
                 continue
             self.touched = True
-            leg = int(self.leg_of_geom[other])
+            leg = self._leg_of_geom[other]
             if leg >= 0 and down[leg]:
                 self.came_down[leg] = True
 
