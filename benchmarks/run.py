@@ -101,10 +101,18 @@ def table(results: dict, names: list[str] | None = None) -> str:
         entry = results["benchmarks"][name]
         for row in entry["rows"]:
             lines.append(f"| {row['what']} | {row['figure']} | `python benchmarks/run.py {name}` |")
-    entries = [results["benchmarks"][n] for n in chosen]
-    machines = {json.dumps(e["machine"], sort_keys=True) for e in entries}
-    described = [json.loads(m) for m in sorted(machines)]
-    said = "; ".join(f"{m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB" for m in described)
+    on: dict[str, list[str]] = {}  # each machine's benchmarks
+    for name in chosen:
+        on.setdefault(
+            json.dumps(results["benchmarks"][name]["machine"], sort_keys=True), []
+        ).append(name)
+
+    def described(machine: str, names: list[str]) -> str:
+        m = json.loads(machine)
+        text = f"{m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB"
+        return text if len(on) == 1 else f"{text} ({', '.join(names)})"
+
+    said = "; ".join(described(m, names) for m, names in sorted(on.items()))
     return "\n".join([f"Measured on {said} (`benchmarks/results.json`).", "", *lines])
 
 

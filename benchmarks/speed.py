@@ -93,6 +93,38 @@ def plan_speed(quick: bool) -> list[Row]:
     return rows
 
 
+@benchmark("ball_contacts")
+def ball_contacts(quick: bool) -> list[Row]:
+    """A gait tick with a tennis ball in the world (its contacts read every physics step, the
+    touch-downs from the floor contacts) against one without, on the same walk of ariane with
+    feedback, the ball out of the robot's reach."""
+    from stepcast.sim.ball import TENNIS_BALL
+
+    steps, repeats = (20, 3) if quick else (60, 7)
+    individual = ariane().with_feedback()
+    settled = {ball: Walker(individual, ball=ball) for ball in (None, TENNIS_BALL)}
+
+    ticks = {}
+
+    def walk(ball: object) -> None:
+        walker = settled[ball].clone()
+        start = walker.ticks
+        for _ in range(steps):
+            walker.step([0.5, 0.1, 0.2])
+        ticks[ball] = walker.ticks - start
+
+    without = median_seconds(lambda: walk(None), repeats) / ticks[None]
+    with_ball = median_seconds(lambda: walk(TENNIS_BALL), repeats) / ticks[TENNIS_BALL]
+    return [
+        Row(
+            "a gait tick with a tennis ball in the world, ariane with feedback",
+            f"{1e6 * with_ball:.0f} us against {1e6 * without:.0f} us without "
+            f"({with_ball / without:.2f} x; medians of {repeats} walks of {steps} steps)",
+            {"with_ball_s": with_ball, "without_s": without},
+        )
+    ]
+
+
 @benchmark("leg_solver")
 def leg_solver(quick: bool) -> list[Row]:
     """The Booster T1's joints through its own chain (inverse kinematics), per gait tick, against

@@ -72,6 +72,10 @@ def test_measured_blocks_come_from_the_results_file():
     assert "size of another" in only and "speed of a thing" not in only
     assert "old" not in new and new.endswith("tail\n")
     assert _module().with_tables(new, results) == new
+    # measured on two machines: the line says which benchmark ran on which
+    results["benchmarks"]["another"]["machine"] = {**machine, "cpu": "another CPU"}
+    mixed = _module().with_tables(text, results)
+    assert "a CPU, 2 cores, 24.0 GiB (thing); another CPU, 2 cores, 24.0 GiB (another)" in mixed
 
 
 def _measured_sections(text: str) -> list[tuple[str, str]]:
