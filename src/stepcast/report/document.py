@@ -580,6 +580,17 @@ def _limits_sentence(lim: pd.DataFrame, robot: str) -> list[str]:
     return ["", " ".join(out), ""] if out else []
 
 
+def _hit_differences(robot: str, mode: str, mine: pd.DataFrame) -> list[list[str]]:
+    """The rows "A vs B, A - B [pp], verdict" of one robot and mode's paired hit-share
+    differences (the planning and the tennis-ball sections)."""
+    out = []
+    for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
+        d = pd.Series(r._asdict())
+        out.append([robot, mode, r.model, interval_text(d, 0, 100, sign=True),
+                    _verdict(d, lower_is_better=False)])  # fmt: skip
+    return out
+
+
 def _ball(t: pd.DataFrame, about: dict) -> list[str]:
     """The walks onto a tennis ball: each method's hits, clean hits, touches, falls, steps."""
     ball = select(t, section="ball")
@@ -597,9 +608,7 @@ def _ball(t: pd.DataFrame, about: dict) -> list[str]:
                  number_text(100 * v(metric="touched_share")["value"], 0),
                  f"{v(metric='falls')['value']:.0f}", number_text(v(metric="steps_median")["value"], 0)]
             )  # fmt: skip
-        for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
-            pairs.append([robot, mode, r.model, interval_text(pd.Series(r._asdict()), 0, 100, sign=True),
-                          _verdict(pd.Series(r._asdict()), lower_is_better=False)])  # fmt: skip
+        pairs += _hit_differences(robot, mode, mine)
     return [
         "",
         "## Stepping on a tennis ball (beyond the paper)",
@@ -667,9 +676,7 @@ def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
                     for cm in TIGHTER_CM
                 ]
             )
-        for r in mine[mine["metric"] == "hit_share_difference"].itertuples():
-            pairs.append([robot, mode, r.model, interval_text(pd.Series(r._asdict()), 0, 100, sign=True),
-                          _verdict(pd.Series(r._asdict()), lower_is_better=False)])  # fmt: skip
+        pairs += _hit_differences(robot, mode, mine)
     walked = set(plan[["robot", "mode", "model"]].itertuples(index=False, name=None))
     missing = []
     for robot, mode in sorted({(r, m) for r, m, _ in walked}):

@@ -344,8 +344,8 @@ def load_model(
     with ``ball`` in its world where given (``ball.add_ball``)."""
     if individual.source is not None:
         return imported_model(individual, timestep, ball)
-    if ball is None:
-        return mujoco.MjModel.from_xml_string(build_mjcf(individual, timestep))
+    # compiled from a spec, with or without a ball: the same model arrays as from the XML string
     spec = mujoco.MjSpec.from_string(build_mjcf(individual, timestep))
-    add_ball(spec, ball)
+    if ball is not None:
+        add_ball(spec, ball)
     return spec.compile()

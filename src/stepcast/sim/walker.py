@@ -208,7 +208,7 @@ class Walker:
 
     def place_ball(self, x: float, y: float) -> None:
         """Put the ball at rest on the floor at (``x``, ``y``) [m]."""
-        if self.ball is None or self._contacts is None:
+        if self._contacts is None:
             raise ValueError("this walker has no ball in its world")
         data, adr = self.body.data, self._contacts.qpos
         data.qpos[adr : adr + 7] = (x, y, self.ball.radius, 1.0, 0.0, 0.0, 0.0)
