@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from stepcast.atomic import atomic_file
@@ -23,8 +22,8 @@ from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FootstepPlanner
 from stepcast.predict.kinematic import KinematicPredictor
 from stepcast.predict.model_file import load_model
-from stepcast.sim.animation import GifStream
 from stepcast.sim.ball import TENNIS_BALL
+from stepcast.sim.render import WalkRecorder
 from stepcast.sim.robots import load_robot
 from stepcast.sim.walker import Walker
 
@@ -49,28 +48,12 @@ def main() -> None:
     walker = Walker(individual, rng=np.random.default_rng(1), ball=TENNIS_BALL)
     walker.place_ball(*(float(v) for v in args.ball.split(",")))
     width, height = (int(v) for v in args.size.split(","))
-    model = walker.body.model
-    every = round(1.0 / (FPS * model.opt.timestep))  # physics steps per frame
-    renderer = mujoco.Renderer(model, height=height, width=width)
-    contacts, steps = walker.body.watch, [0]
     centroids = [offset[:2] for offset in walker.offsets]
     behind = aim_behind(individual.dimensions.foot_length, TENNIS_BALL.radius)
     with atomic_file(Path(args.out)) as tmp, tmp.open("wb") as f:
-        with GifStream(f, (width, height), 1.0 / FPS) as gif:
-
-            def watch(d: mujoco.MjData) -> None:  # the ball's contacts, and a frame now and then
-                assert contacts is not None
-                contacts(d)
-                steps[0] += 1
-                if steps[0] % every == 0:
-                    renderer.update_scene(d, camera="track")
-                    gif.add(renderer.render())
-
-            walker.body.watch = watch
+        with WalkRecorder(walker, f, (width, height), FPS) as recorder:
             walk = step_on_ball(walker, planner, centroids, behind=behind)
-            for _ in range(round(FPS)):  # a second more, to see where the ball went
-                gif.add(renderer.render())
-    renderer.close()
+            recorder.hold(1.0)  # a second more, to see where the ball went
     print(walk.describe(), "->", args.out)
 
 

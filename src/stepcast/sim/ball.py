@@ -1,11 +1,16 @@
 """A ball in the MuJoCo world (issue 29): a tennis ball that rolls on the field, for a foot to
-step on.
+step on, and a KidSize soccer ball, to kick.
 
 The tennis ball is the ITF's (Rules of Tennis, Appendix I): diameter 6.54-6.86 cm, mass
 56.0-59.4 g; stepcast's is the middle of both. Its rubber core is a hollow shell; the wall
 thickness (3.5 mm) and the rolling resistance on the field (a coefficient of 0.05, about a felt
 ball on carpet) are assumptions, not measurements. Its inertia is a uniform spherical shell's,
 I = 2/5 m (R^5 - r^5) / (R^3 - r^3).
+
+The KidSize ball: the Humanoid League's laws ask for a FIFA size 1 ball ("FIFA Mini Ball" in the
+2026 rules, Law 2). FIFA publishes no size-1 figures; makers sell them at 41-45 cm around, and
+stepcast's is 43 cm (13.7 cm across) and 150 g, with a 5 mm wall: sizes and mass of a typical
+mini ball, assumptions rather than a standard.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ class Ball:
     mass: float  # [kg]
     wall: float  # [m]: shell thickness
     rolling_resistance: float  # rolling resistance coefficient on the field [1]
+    rgba: tuple[float, float, float, float] = (0.8, 0.95, 0.2, 1.0)  # its colour
 
     @property
     def radius(self) -> float:
@@ -39,6 +45,7 @@ class Ball:
 
 
 TENNIS_BALL = Ball(diameter=0.067, mass=0.0577, wall=0.0035, rolling_resistance=0.05)
+KIDSIZE_BALL = Ball(0.137, 0.150, 0.005, 0.05, rgba=(1.0, 0.45, 0.1, 1.0))
 
 
 def add_ball(spec: mujoco.MjSpec, ball: Ball) -> None:
@@ -53,7 +60,7 @@ def add_ball(spec: mujoco.MjSpec, ball: Ball) -> None:
         name=NAME,
         type=mujoco.mjtGeom.mjGEOM_SPHERE,
         size=[ball.radius, 0, 0],
-        rgba=[0.8, 0.95, 0.2, 1.0],
+        rgba=list(ball.rgba),
         condim=6,  # rolling friction acts only with 6 contact dimensions
         contype=1,
         conaffinity=1,

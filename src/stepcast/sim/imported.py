@@ -39,6 +39,7 @@ from stepcast.robot.markers import MARKER_GROUPS, marker_labels, placed_marker_p
 from stepcast.robot.skeleton import REP_AXES, LegChain, Skeleton
 from stepcast.sim.ball import Ball, add_ball
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
+from stepcast.sim.obstacles import add_obstacles
 
 log = logging.getLogger("stepcast")
 
@@ -806,9 +807,10 @@ def apply_imperfections(spec: mujoco.MjSpec, individual: Individual) -> None:
 
 
 def imported_model(
-    individual: Individual, timestep: float = 0.002, ball: Ball | None = None
+    individual: Individual, timestep: float = 0.002, ball: Ball | None = None, obstacles: int = 0
 ) -> mujoco.MjModel:
-    """The compiled MuJoCo model of an imported robot's individual, with ``ball`` where given."""
+    """The compiled MuJoCo model of an imported robot's individual, with ``ball`` where given
+    and ``obstacles`` parked obstacles."""
     source = individual.source
     assert source is not None
     check_source(source)
@@ -817,6 +819,7 @@ def imported_model(
     spec.option.timestep = timestep
     if ball is not None:
         add_ball(spec, ball)
+    add_obstacles(spec, obstacles)
     return compile_spec(spec, source.path)
 
 

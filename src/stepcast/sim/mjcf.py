@@ -26,6 +26,7 @@ from stepcast.robot.markers import MARKER_GROUPS, marker_labels
 from stepcast.sim.ball import Ball, add_ball
 from stepcast.sim.imported import imported_model
 from stepcast.sim.names import GEAR_ARMATURE, GEAR_DAMPING, joint_name
+from stepcast.sim.obstacles import add_obstacles
 
 JOINT_AXES = {
     "hip_yaw": "0 0 1",
@@ -338,14 +339,16 @@ def matrix_quaternions(matrices: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def load_model(
-    individual: Individual, timestep: float = 0.002, ball: Ball | None = None
+    individual: Individual, timestep: float = 0.002, ball: Ball | None = None, obstacles: int = 0
 ) -> mujoco.MjModel:
     """Compile the MuJoCo model of ``individual`` (an imported robot's from its own MJCF file),
-    with ``ball`` in its world where given (``ball.add_ball``)."""
+    with ``ball`` in its world where given (``ball.add_ball``) and ``obstacles`` parked
+    obstacles (``obstacles.add_obstacles``)."""
     if individual.source is not None:
-        return imported_model(individual, timestep, ball)
+        return imported_model(individual, timestep, ball, obstacles)
     # compiled from a spec, with or without a ball: the same model arrays as from the XML string
     spec = mujoco.MjSpec.from_string(build_mjcf(individual, timestep))
     if ball is not None:
         add_ball(spec, ball)
+    add_obstacles(spec, obstacles)
     return spec.compile()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import mujoco
 import numpy as np
@@ -22,6 +23,7 @@ from stepcast.sim.animation import GifStream, Mp4Stream
 from stepcast.sim.commands import CommandSchedule, random_commands
 from stepcast.sim.session import IMU_STREAM, METADATA
 from stepcast.sim.simulator import SimulationConfig, simulate_session
+from stepcast.sim.walker import Walker
 
 
 def _frames(
@@ -179,3 +181,63 @@ def render(
             "of walking"
         )
     return render_picture(load_robot(robot), out, command=command, seconds=seconds or 3.0)
+
+
+class WalkRecorder:
+    """A GIF of a ``walker``'s closed-loop walk, written to ``gif`` (an open binary file) as the
+    physics runs: a frame every 1 / ``fps`` s, from the tracking camera, or from a camera that
+    looks down on ``view`` (x, y, radius [m]: the stretch of field to show) where given.
+
+    ``with WalkRecorder(walker, f) as rec: ...walk...``; the walker's own contact watch still
+    runs every physics step; ``rec.hold(seconds)`` repeats the last frame."""
+
+    def __init__(
+        self,
+        walker: Walker,
+        gif: BinaryIO,
+        size: tuple[int, int] = (360, 270),
+        fps: float = 12.5,
+        view: tuple[float, float, float] | None = None,
+    ) -> None:
+        self.walker, self.fps = walker, fps
+        model = walker.body.model
+        self.every = round(1.0 / (fps * model.opt.timestep))  # physics steps per frame
+        try:
+            self.renderer = mujoco.Renderer(model, height=size[1], width=size[0])
+        except Exception as exc:  # no GL backend: tell the user how to get one
+            raise RenderError(
+                f"offscreen rendering failed ({exc}); install Debian's libosmesa6 and set "
+                "MUJOCO_GL=osmesa"
+            ) from None
+        self.camera: mujoco.MjvCamera | str = "track"
+        if view is not None:
+            camera = mujoco.MjvCamera()
+            camera.lookat[:] = (view[0], view[1], 0.0)
+            camera.distance = max(1.2, 2.4 * view[2])
+            camera.elevation, camera.azimuth = -55.0, 90.0
+            self.camera = camera
+        self.stream = GifStream(gif, size, 1.0 / fps)
+        self._watch, self._steps, self.frame = walker.body.watch, 0, None
+
+    def _grab(self, data: mujoco.MjData) -> None:
+        if self._watch is not None:
+            self._watch(data)
+        self._steps += 1
+        if self._steps % self.every == 0:
+            self.renderer.update_scene(data, camera=self.camera)
+            self.frame = self.renderer.render()
+            self.stream.add(self.frame)
+
+    def hold(self, seconds: float) -> None:
+        for _ in range(round(seconds * self.fps) if self.frame is not None else 0):
+            self.stream.add(self.frame)
+
+    def __enter__(self) -> WalkRecorder:
+        self.stream.__enter__()
+        self.walker.body.watch = self._grab
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.walker.body.watch = self._watch
+        self.renderer.close()
+        self.stream.__exit__(*exc)

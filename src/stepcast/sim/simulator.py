@@ -258,9 +258,10 @@ class Body:
         sim: SimulationConfig,
         imu_rng: np.random.Generator | None = None,
         ball: Ball | None = None,
+        obstacles: int = 0,
     ) -> None:
         self.sim = sim
-        self.model = load_model(individual, sim.physics_dt, ball)
+        self.model = load_model(individual, sim.physics_dt, ball, obstacles)
         self.index = ModelIndex.of(self.model)
         self.data = mujoco.MjData(self.model)
         self.qpos_standing = standing_pose(individual, self.model, self.index)

@@ -10,11 +10,16 @@ With a ball in the world (``ball.Ball``), the capture sees the ball as it sees a
 centre, with the same noise), and each landing says whether the robot touched the ball during
 its step and whether the landing foot came down on it: touched it while its sole was coming
 down (lower than a physics step before), checked after every physics step.
+
+With obstacles (``obstacles.Obstacle``, other robots), the capture sees each as it sees the
+ball, they move as placed, and each landing says whether any part of the robot touched one
+during its step (checked after every physics step).
 """
 
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -31,6 +36,9 @@ from stepcast.robot.markers import foot_centroid_offset
 from stepcast.sim.ball import NAME as BALL_NAME
 from stepcast.sim.ball import Ball
 from stepcast.sim.mjcf import model_id
+from stepcast.sim.obstacles import PREFIX as OBSTACLE_PREFIX
+from stepcast.sim.obstacles import RADIUS as OBSTACLE_RADIUS
+from stepcast.sim.obstacles import Obstacle
 from stepcast.sim.simulator import Body, SimulationConfig, gait_activity, gait_schedule
 from stepcast.sim.truth import TouchdownDetector, min_airborne_ticks
 
@@ -49,6 +57,7 @@ class Landing:
     command: tuple[float, float, float]  # the command the gait used at touch-down
     on_ball: bool = False  # the landing foot came down on the ball during this step
     touched_ball: bool = False  # any part of the robot touched the ball during this step
+    touched_obstacle: bool = False  # any part of the robot touched an obstacle in this step
 
     @property
     def pose(self) -> NDArray[np.float64]:
@@ -66,6 +75,7 @@ class Walker:
         noise: float = 0.0005,
         yaw_noise: float = math.radians(0.3),
         ball: Ball | None = None,
+        obstacles: int = 0,
     ) -> None:
         self.individual = individual
         self.sim = sim or SimulationConfig()
@@ -73,13 +83,20 @@ class Walker:
         self.noise, self.yaw_noise = noise, yaw_noise  # [m], [rad]
         # the IMU of a gait with feedback draws from a child of ``rng``: the capture noise's
         # draws are those of the open loop
-        self.body = Body(individual, self.sim, self.rng.spawn(1)[0], ball)
+        self.body = Body(individual, self.sim, self.rng.spawn(1)[0], ball, obstacles)
         self.ball = ball
         self._contacts = None
+        height = float(self.body.qpos_standing[2])
         if ball is not None:
-            height = float(self.body.qpos_standing[2])
             self._contacts = BallContacts(self.body.model, self.body.index.sole_sites, height)
             self.body.watch = self._contacts.update
+        #: the obstacles placed (``place_obstacles``), and when
+        self.obstacles: list[Obstacle] = []
+        self._placed_at = 0.0
+        self._blocks = None
+        if obstacles:
+            self._blocks = ObstacleContacts(self.body.model, self.body.index.trunk_body, height)
+            self.body.watch = self._blocks.update if ball is None else self._watch_both
         self.threshold = self.sim.contact_threshold * self.body.weight  # [N]
         self.g = np.zeros(3)  # the rate-limited command of the last tick
         self.phase = 0.0  # [rad]
@@ -89,6 +106,9 @@ class Walker:
         self.offsets = [foot_centroid_offset(leg, individual.dimensions) for leg in range(2)]
         for _ in range(round(self.sim.settle_time / self.sim.gait_dt)):
             self.tick(np.zeros(3), stand=True)
+        #: how far the robot reaches from its trunk's vertical axis, seen from above, standing
+        #: [m]: the farthest corner of its geoms' bounding boxes (what keeps it off obstacles)
+        self.radius = _reach(self.body.model, self.body.data, self.body.index.trunk_body)
 
     @property
     def time(self) -> float:
@@ -123,6 +143,8 @@ class Walker:
     ) -> list[int]:
         """The tick of a scheduled ``command``, ``phase``, joint ``targets`` (12,) and
         ``activity``; the phase the gait used is the body's (timing feedback moves it)."""
+        if self.obstacles:  # they walk on during the tick's physics steps as at its start
+            self.body.data.mocap_pos[: len(self.obstacles), :2] = self.obstacles_true()
         self.body.tick(targets, None, phase, command.tolist(), activity)
         self.g, self.phase = command, self.body.phase
         if self.body.fallen():
@@ -160,6 +182,8 @@ class Walker:
         start = self.time
         if self._contacts is not None:
             self._contacts.clear()
+        if self._blocks is not None:
+            self._blocks.touched = False
         # the gait of the ticks ahead, scheduled at once (the same numbers as tick by tick,
         # tests/test_walker.py); a step takes 1 / step_frequency s, a block holds a little more
         block = math.ceil(1.25 / (self.individual.gait.step_frequency * self.sim.gait_dt))
@@ -204,6 +228,7 @@ class Walker:
             tuple(float(v) for v in self.g),
             on_ball=contacts is not None and contacts.came_down[leg],
             touched_ball=contacts is not None and contacts.touched,
+            touched_obstacle=self._blocks is not None and self._blocks.touched,
         )
 
     def place_ball(self, x: float, y: float) -> None:
@@ -223,6 +248,32 @@ class Walker:
     def ball_seen(self) -> NDArray[np.float64]:
         """The ball's centre (x, y) [m] as the motion capture sees it (its noise)."""
         return self.ball_true() + self.rng.normal(0.0, self.noise, 2)
+
+    def _watch_both(self, data: mujoco.MjData) -> None:
+        """The ball's and the obstacles' contacts (a method: ``clone`` copies it with them)."""
+        self._contacts.update(data)
+        self._blocks.update(data)
+
+    def place_obstacles(self, obstacles: list[Obstacle]) -> None:
+        """Put ``obstacles`` on the field, walking from now on (the rest of the world's stay
+        parked)."""
+        count = 0 if self._blocks is None else len(self._blocks.mocap)
+        if len(obstacles) > count:
+            raise ValueError(f"this walker's world has {count} obstacles, not {len(obstacles)}")
+        self.obstacles, self._placed_at = list(obstacles), self.time
+        if obstacles:
+            self.body.data.mocap_pos[: len(obstacles), :2] = self.obstacles_true()
+            mujoco.mj_forward(self.body.model, self.body.data)
+
+    def obstacles_true(self) -> NDArray[np.float64]:
+        """Where each placed obstacle stands now (n, 2) [m], as the simulator knows it."""
+        t = self.time - self._placed_at
+        return np.array([o.at(t) for o in self.obstacles]).reshape(-1, 2)
+
+    def obstacles_seen(self) -> NDArray[np.float64]:
+        """The same as the motion capture sees them (its noise)."""
+        true = self.obstacles_true()
+        return true + self.rng.normal(0.0, self.noise, true.shape)
 
     def feet(self) -> NDArray[np.float64]:
         """True poses (x, y, yaw) of both feet now, ``cpg.LEGS`` order, at their marker centroids."""
@@ -299,4 +350,42 @@ class BallContacts:
                 self.came_down[leg] = True
 
 
-__all__ = ["LEGS", "BallContacts", "Landing", "Walker"]
+def _reach(model: mujoco.MjModel, data: mujoco.MjData, trunk: int) -> float:
+    robot = np.flatnonzero(model.body_rootid[model.geom_bodyid] == model.body_rootid[trunk])
+    corners = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3)
+    local = model.geom_aabb[robot, None, :3] + corners[None] * model.geom_aabb[robot, None, 3:]
+    world = data.geom_xpos[robot, None] + np.einsum(
+        "gij,gcj->gci", data.geom_xmat[robot].reshape(-1, 3, 3), local
+    )
+    return float(np.hypot(*(world[..., :2] - data.xpos[trunk, :2]).reshape(-1, 2).T).max())
+
+
+class ObstacleContacts:
+    """Whether any part of the robot touched an obstacle since ``touched`` was cleared."""
+
+    def __init__(self, model: mujoco.MjModel, trunk: int, height: float) -> None:
+        bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(OBSTACLE_PREFIX)]
+        self.mocap = [int(model.body_mocapid[b]) for b in bodies]
+        geoms = set(np.flatnonzero(np.isin(model.geom_bodyid, bodies)).tolist())
+        robot = (model.body_rootid[model.geom_bodyid] == model.body_rootid[trunk]).tolist()
+        #: per geom, whether it is an obstacle's (1), the robot's (2) or neither (0)
+        self._kind = [1 if g in geoms else 2 if robot[g] else 0 for g in range(model.ngeom)]
+        self.trunk = trunk
+        #: nothing of the robot reaches farther from its trunk than it stands tall [m^2]
+        self.reach_sq = (height + OBSTACLE_RADIUS) ** 2
+        self.touched = False
+
+    def update(self, data: mujoco.MjData) -> None:
+        tx, ty = data.xpos[self.trunk, :2].tolist()
+        near = min(
+            (x - tx) ** 2 + (y - ty) ** 2 for x, y in data.mocap_pos[self.mocap, :2].tolist()
+        )
+        if near > self.reach_sq:
+            return
+        kind = self._kind
+        for a, b in data.contact.geom[: data.ncon].tolist():
+            if kind[a] * kind[b] == 2:  # an obstacle's geom and the robot's
+                self.touched = True
+
+
+__all__ = ["LEGS", "BallContacts", "Landing", "ObstacleContacts", "Walker"]
