@@ -274,7 +274,12 @@ def test_the_interpolation_is_scipys_trilinear_one(model, rng):
     found = model.interpolate(g, leg)  # first: it fills the cells it reads
     scipy = RegularGridInterpolator((GRID, GRID, GRID), model.table[leg], method="linear")
     np.testing.assert_allclose(found, scipy(g), atol=1e-12)  # [m], [rad]: rounding only
-    np.testing.assert_array_equal(model.footstep(g[0], leg), found[0])
+    # the scalar code of one footstep gives the batch's numbers, bit for bit, everywhere on the
+    # grid (its edges and beyond clipped alike)
+    g = np.vstack([g, rng.uniform(-1.2, 1.2, (300, 3)), GRID[[0, -1, 20]][:, None].repeat(3, 1)])
+    for leg in (LEFT, RIGHT):
+        batch = model.interpolate(g, leg)
+        np.testing.assert_array_equal(np.array([model.footstep(c, leg) for c in g]), batch)
 
 
 def test_the_error_bound_never_exceeds_the_search(model, rng):

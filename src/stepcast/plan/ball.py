@@ -111,4 +111,4 @@ def step_on_ball(
         return ball_target(robot.ball_seen(), yaw, centroids[leg], behind)
 
     start = ball_target(ball, yaw, centroids[leg], behind)
-    return walk_to(robot, planner, start, leg, moving=target_now)
+    return walk_to(robot, planner, start, leg, moving=target_now, onto_ball=True)

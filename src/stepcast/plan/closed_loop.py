@@ -17,9 +17,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from stepcast.errors import FellError
 from stepcast.gait.cpg import LEGS
-from stepcast.geometry import wrap_angle
-from stepcast.plan.naive import naive_command, naive_partner
+from stepcast.geometry import midpose, wrap_angle
+from stepcast.plan.naive import naive_command, naive_partner, naive_toward
 from stepcast.plan.planner import MAX_STEPS, FootstepPlanner, check_target
+from stepcast.plan.route import route
 
 HIT_POSITION = 0.0335  # [m]: half a tennis ball (6.7 cm)
 HIT_YAW = math.radians(5.0)  # [rad]
@@ -44,6 +45,11 @@ class MeasuredStep(Protocol):
     @property
     def touched_ball(self) -> bool:
         """Whether the robot touched the ball during this step."""
+        ...
+
+    @property
+    def touched_obstacle(self) -> bool:
+        """Whether the robot touched an obstacle during this step (always False with none)."""
         ...
 
 
@@ -80,7 +86,8 @@ class Walk:
     #: a walk onto a ball (``moving``): its hit is the target foot coming down on the ball
     ball: bool = False
     on_ball: bool = False  # the target foot came down on the ball
-    touches: int = 0  # steps in which the robot touched the ball before its last
+    touches: int = 0  # steps in which the robot touched the ball (onto a ball: before its last)
+    obstacle_touches: int = 0  # steps in which the robot touched an obstacle
 
     @property
     def steps(self) -> int:
@@ -135,6 +142,8 @@ def walk_to(
     target_leg: int,
     max_steps: int = MAX_STEPS,
     moving: Callable[[], ArrayLike] | None = None,
+    obstacles: Callable[[], NDArray[np.float64]] | None = None,
+    onto_ball: bool = False,
 ) -> Walk:
     """Walk ``robot`` to put ``target_leg`` on ``target``: with ``planner``, re-planning after
     every measured footstep; with ``planner=None``, the naive proportional controller. A walk that
@@ -142,11 +151,15 @@ def walk_to(
     scored by the chosen foot's last landing.
 
     ``moving``, where given, says where the target is now, and is asked before every step after
-    the first (a ball's target, ``plan.ball``): the walk is then onto a ball, and also ends when
-    the target foot comes down on it."""
+    the first (a ball's target, ``plan.ball``); ``onto_ball``: the walk is onto a ball, and also
+    ends when the target foot comes down on it.
+
+    ``obstacles``, where given, says where the circles the stance keeps out of are now (n, 3:
+    x, y, radius [m], ``route.inflate``), and is asked before every step: the planner and the
+    naive controller alike walk the shortest path around them (``route``)."""
     feet = robot.feet()
     target = check_target(target, feet, target_leg)
-    walk = Walk(tuple(float(v) for v in target), target_leg, ball=moving is not None)
+    walk = Walk(tuple(float(v) for v in target), target_leg, ball=onto_ball)
     support = 1 - robot.swing_leg
     stopping = False
     partner = planner.partner_goal(target, target_leg) if planner is not None else None
@@ -156,18 +169,26 @@ def walk_to(
                 target = np.asarray(moving(), dtype=np.float64)
                 walk.target = tuple(float(v) for v in target)
                 partner = planner.partner_goal(target, target_leg) if planner is not None else None
+            circles = None if obstacles is None else obstacles()
             if planner is not None:
                 if not walk.first_plan:
-                    plan = planner.plan(feet, support, robot.g, target, target_leg, check=False)
+                    plan = planner.plan(
+                        feet, support, robot.g, target, target_leg, check=False, circles=circles
+                    )
                     walk.first_plan = [(s.leg, *s.pose) for s in plan]
                 # the plan's first step, without planning the rest again: the policy is stateless
                 command, pose, final = planner.choose(
-                    feet, support, robot.g, target, target_leg, partner
+                    feet, support, robot.g, target, target_leg, partner, circles
                 )
                 walk.planned.append((1 - support, *pose.tolist()))
             else:
                 partner = naive_partner(target, target_leg, feet)
-                command = naive_command(feet, target, target_leg, partner)
+                via = _via(feet, target, target_leg, partner, circles)
+                command = (
+                    naive_command(feet, target, target_leg, partner)
+                    if via is None
+                    else naive_toward(feet, via)
+                )
                 stopping = stopping or not command.any()
                 command = np.zeros(3) if stopping else command
                 final = stopping and float(np.abs(robot.g).max()) < STOPPED
@@ -183,8 +204,25 @@ def walk_to(
                     break
                 if final and (planner is None or landing.leg == 1 - support_before):
                     break
-            walk.touches += int(walk.ball and landing.touched_ball)
+            walk.touches += int(landing.touched_ball)
+            walk.obstacle_touches += int(landing.touched_obstacle)
     except FellError:
         walk.fell = True
         walk.final = None
     return walk
+
+
+def _via(
+    feet: NDArray[np.float64],
+    target: NDArray[np.float64],
+    target_leg: int,
+    partner: NDArray[np.float64],
+    circles: NDArray[np.float64] | None,
+) -> NDArray[np.float64] | None:
+    """The next corner of the path around ``circles`` to the goal stance, or None where the
+    goal stance is in sight (or there are none)."""
+    if circles is None or not len(circles):
+        return None
+    goals = (target, partner) if target_leg == 0 else (partner, target)
+    via = route(midpose(feet[0], feet[1]), midpose(*goals), circles)
+    return via[0] if len(via) > 1 else None

@@ -3,6 +3,7 @@ reach, inverted within the box of commands that the gait's rate limiter allows a
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from collections.abc import Sequence
@@ -36,6 +37,8 @@ def limit_for(gait: GaitConfig) -> float:
 
 GRID = np.linspace(-1.0, 1.0, 41)  # command grid, spacing 0.05
 SPACING = GRID[1] - GRID[0]
+_SPACING = float(SPACING)
+_GRID_LIST = GRID.tolist()
 _FAR = 1e3  # [m]: a footstep no goal is near, for commands the planner must not use
 
 
@@ -139,10 +142,12 @@ class FootstepModel:
 
     def _box(self, g_now: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Grid index ranges [lo, hi) per axis of the commands the next step can reach."""
-        now, n = np.asarray(g_now, dtype=np.float64), len(GRID)
-        lo = np.clip(np.searchsorted(GRID, now - self.max_change - 1e-9, "left"), 0, n - 1)
-        hi = np.clip(np.searchsorted(GRID, now + self.max_change + 1e-9, "right"), 1, n)
-        return lo, hi
+        n, change = len(GRID), self.max_change
+        lo, hi = [], []
+        for v in np.asarray(g_now, dtype=np.float64).reshape(3).tolist():  # searchsorted's, scalar
+            lo.append(min(max(bisect.bisect_left(_GRID_LIST, v - change - 1e-9), 0), n - 1))
+            hi.append(min(max(bisect.bisect_right(_GRID_LIST, v + change + 1e-9), 1), n))
+        return np.array(lo), np.array(hi)
 
     def error_bound(self, goal: Sequence[float], leg: int, g_now: Sequence[float]) -> float:
         """A lower bound of ``best_command``'s weighted error for ``goal`` (support frame) at this
@@ -286,13 +291,48 @@ class FootstepModel:
         w[:, :, 0] = 1.0 - f
         w[:, :, 1] = f
         weights = (w[:, 0, :, None, None] * w[:, 1, None, :, None]) * w[:, 2, None, None, :]
-        out = np.einsum("mc,mcd->md", weights.reshape(-1, 8), corners)
+        weights = weights.reshape(-1, 8)
+        # the corners summed one after the other, in C order: ``footstep`` sums them so too
+        out = weights[:, 0, None] * corners[:, 0]
+        for c in range(1, 8):
+            out += weights[:, c, None] * corners[:, c]
         out[:, 2] = wrap_angle(out[:, 2])
         return out
 
     def footstep(self, g: ArrayLike, leg: int) -> NDArray[np.float64]:
         """The tabulated footstep at one command ``g`` (3,): ``interpolate`` of one row."""
-        return self.interpolate(np.asarray(g, dtype=np.float64).reshape(1, 3), leg)[0]
+        return np.array(self.footstep_tuple(g, leg))
+
+    def footstep_tuple(self, g: ArrayLike, leg: int) -> tuple[float, float, float]:
+        """``footstep`` as a tuple of floats, in scalar code: ``interpolate``'s numbers, bit for
+        bit (most steps of a plan call it once; tests/test_planner.py)."""
+        n = len(GRID)
+        top = n - 1 - 1e-9
+        at, frac = [], []
+        values = g if isinstance(g, tuple) else np.asarray(g, dtype=np.float64).reshape(3).tolist()
+        for v in values:
+            u = (v + 1.0) / _SPACING
+            u = top if u > top else 0.0 if u < 0.0 else u  # ``interpolate``'s clip
+            i = int(u)
+            at.append(i)
+            frac.append(u - i)
+        table = self.table[leg].reshape(-1, 3)
+        corners = table[((at[0] * n + at[1]) * n + at[2]) + _CORNERS_FLAT].tolist()
+        if any(c[0] != c[0] for c in corners):  # NaN: a cell the planner does not read ahead
+            x, y, yaw = self.interpolate(np.asarray(g, dtype=np.float64).reshape(1, 3), leg)[0]
+            return (float(x), float(y), float(yaw))
+        fx, fy, fz = frac
+        wx0, wx1, wy0, wy1, wz0, wz1 = 1.0 - fx, fx, 1.0 - fy, fy, 1.0 - fz, fz
+        # the corners in C order, each weight (wx * wy) * wz, summed one after the other
+        weights = [
+            (wx0 * wy0) * wz0, (wx0 * wy0) * wz1, (wx0 * wy1) * wz0, (wx0 * wy1) * wz1,
+            (wx1 * wy0) * wz0, (wx1 * wy0) * wz1, (wx1 * wy1) * wz0, (wx1 * wy1) * wz1,
+        ]  # fmt: skip
+        (cx, cy, cyaw), w = corners[0], weights[0]
+        x, y, yaw = w * cx, w * cy, w * cyaw
+        for w, (cx, cy, cyaw) in zip(weights[1:], corners[1:], strict=True):
+            x, y, yaw = x + w * cx, y + w * cy, yaw + w * cyaw
+        return (x, y, wrap_angle(yaw))
 
 
 _OFFSETS = np.stack(

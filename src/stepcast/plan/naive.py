@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from stepcast.geometry import compose, midpose, relative
 from stepcast.plan.footstep_model import COMMAND_LIMIT
@@ -34,6 +34,16 @@ def naive_command(
     e = relative(midpose(feet[0], feet[1]), midpose(*goals))
     if np.hypot(e[0], e[1]) < STOP_POSITION and abs(e[2]) < STOP_YAW:
         return np.zeros(3)
+    return limit_command(np.clip(e / FULL_COMMAND_ERROR, -1.0, 1.0), COMMAND_LIMIT)
+
+
+def naive_toward(feet: NDArray[np.float64], point: ArrayLike) -> NDArray[np.float64]:
+    """Command proportional to the stance's distance to ``point`` (x, y), turning to face it: how
+    the naive controller walks to a corner of a path around obstacles (``route``)."""
+    stance = midpose(feet[0], feet[1])
+    p = np.asarray(point, dtype=np.float64)
+    ex, ey, _ = relative(stance, (float(p[0]), float(p[1]), 0.0))
+    e = np.array([ex, ey, math.atan2(ey, ex)])
     return limit_command(np.clip(e / FULL_COMMAND_ERROR, -1.0, 1.0), COMMAND_LIMIT)
 
 

@@ -12,10 +12,16 @@ g = sign(e) min(1, sqrt(2 dg |e| / S)) on each axis of the stance error e, where
 command change per step and S the stance's advance per step at |g| = 1, so that the robot arrives
 slowly enough to place its feet. A plan is this policy run on the model; walking it in closed loop
 re-plans from every measured footstep.
+
+Around obstacles (circles the stance's centre keeps out of, ``route``), the stance heads for the
+next corner of the shortest path around them while the goal stance is out of sight, facing the
+way it walks, at the braking curve's speed for the length of path left; from where the goal
+stance is in sight, the policy is the one above.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,11 +33,17 @@ from stepcast.errors import PlanningError
 from stepcast.gait.cpg import LEFT, LEGS, RIGHT
 from stepcast.geometry import Pose, compose, midpose, relative, rotate, wrap_angle
 from stepcast.plan.footstep_model import FootstepModel
+from stepcast.plan.route import clear, fit, path_length, route
 
 #: Steps after which a plan, or a walk, gives up (the planner's longest plans are about 100).
 MAX_STEPS = 150
 #: A target closer than this to the other foot lies under the robot's own footprint [m].
 FOOTPRINT_RADIUS = 0.08
+#: A via point of a path around obstacles is passed once the stance is this near it [m].
+VIA_PASSED = 0.05
+#: Around obstacles, the stance walks straight to the goal stance, facing the way it walks,
+#: until this near it [m]; from there on the braking curve.
+FACE_GOAL = 0.3
 
 
 @dataclass(frozen=True)
@@ -59,6 +71,7 @@ class FootstepPlanner:
     def __init__(self, model: FootstepModel, config: PlannerConfig | None = None) -> None:
         self.model = model
         self.config = config or PlannerConfig()
+        self._advance = tuple(model.advance.tolist())  # the braking curve's, as floats
 
     def partner_goal(self, target: ArrayLike, target_leg: int) -> NDArray[np.float64]:
         """Where the other foot stands beside the target foot: the halt stance."""
@@ -78,18 +91,24 @@ class FootstepPlanner:
         target: NDArray[np.float64],
         target_leg: int,
         partner: NDArray[np.float64] | None = None,
+        circles: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
-        """One step: the command, the predicted landing pose (world), whether it is the final one."""
+        """One step: the command, the predicted landing pose (world), whether it is the final one;
+        around ``circles`` (n, 3: x, y, radius [m], ``route.inflate``) where given."""
         target = _floats(target)
         partner = self._partner(target, target_leg) if partner is None else _floats(partner)
+        feet_now = (_floats(feet[0]), _floats(feet[1]))
+        stance = _stance(target, partner, target_leg)
+        if circles is not None and len(circles):
+            here = midpose(feet_now[0], feet_now[1])
+            via = route(here, stance, circles)
+            if len(via) > 1:
+                g = self._toward(here, via[0], path_length(here, via), _floats(g_now))
+                pose = compose(feet_now[support_leg], self.model.footstep_tuple(g, 1 - support_leg))
+                return np.array(g), np.array(pose), False
+        straight = circles is not None and len(circles) > 0
         g, pose, final = self._choose(
-            (_floats(feet[0]), _floats(feet[1])),
-            support_leg,
-            _floats(g_now),
-            target,
-            target_leg,
-            partner,
-            _stance(target, partner, target_leg),
+            feet_now, support_leg, _floats(g_now), target, target_leg, partner, stance, straight
         )
         return np.array(g), np.array(pose), final
 
@@ -102,6 +121,7 @@ class FootstepPlanner:
         target_leg: int,
         partner: Pose,
         goal_stance: Pose,
+        straight: bool = False,
     ) -> tuple[Pose, Pose, bool]:
         """``choose`` on tuples of floats: most steps of a plan brake toward the goal stance, and
         those run in scalar code (the box searches, near the goal, in numpy)."""
@@ -128,21 +148,54 @@ class FootstepPlanner:
             if err <= self.config.approach:
                 final = leg == target_leg and self._placed(p, p_goal)
                 return _floats(g), compose(support, p.tolist()), final
-        g = self._braking_command(midpose(feet[0], feet[1]), goal_stance, g_now)
-        return g, compose(support, self.model.footstep(g, leg).tolist()), False
+        stance = midpose(feet[0], feet[1])
+        e = relative(stance, goal_stance)
+        if straight and math.hypot(e[0], e[1]) > FACE_GOAL:  # around obstacles: on the straight
+            # line to the goal stance, facing the way it walks, until near it
+            g = self._toward(stance, goal_stance, math.hypot(e[0], e[1]), g_now)
+        else:
+            g = self._braking_command(stance, goal_stance, g_now)
+        return g, compose(support, self.model.footstep_tuple(g, leg)), False
 
     def _braking_command(self, stance: Pose, goal: Pose, g_now: Pose) -> Pose:
         """Walk the stance toward the goal stance on the braking curve, within the step's box of
         commands and the command limit (scalar code: it runs every step)."""
         ex, ey, eyaw = relative(stance, goal)
-        ax, ay, ayaw = self.model.advance.tolist()
-        change, limit = self.model.max_change, self.model.command_limit
-        two_dg = 2.0 * change
+        ax, ay, ayaw = self._advance
+        two_dg = 2.0 * self.model.max_change
         # one axis at a time, unrolled, and min and max as comparisons (the same answers on
         # numbers): this runs in most steps of a plan
         dx = math.copysign(_at_most(math.sqrt(two_dg * abs(ex) / ax), 1.0), ex)
         dy = math.copysign(_at_most(math.sqrt(two_dg * abs(ey) / ay), 1.0), ey)
         dyaw = math.copysign(_at_most(math.sqrt(two_dg * abs(eyaw) / ayaw), 1.0), eyaw)
+        return self._limited(dx, dy, dyaw, g_now)
+
+    def _toward(
+        self,
+        stance: Pose,
+        point: Sequence[float],
+        left: float,
+        g_now: Pose,
+        turn: float | None = None,
+    ) -> Pose:
+        """Walk the stance in a straight line toward ``point`` (x, y), at the braking curve's
+        speed for the ``left`` [m] of path to the goal stance, turning by ``turn`` [rad] (to
+        face ``point`` when None): how the stance keeps to a path around obstacles."""
+        ex, ey, _ = relative(stance, (float(point[0]), float(point[1]), 0.0))
+        bearing = math.atan2(ey, ex)
+        turn = bearing if turn is None else turn
+        ax, ay, ayaw = self._advance
+        two_dg = 2.0 * self.model.max_change
+        # per axis, the command over its advance: the stance's velocity along the bearing
+        vx, vy = math.cos(bearing) / ax, math.sin(bearing) / ay
+        most = max(abs(vx), abs(vy))  # the largest component's command per metre of advance
+        speed = _at_most(math.sqrt(two_dg * left * most), 1.0)
+        dyaw = math.copysign(_at_most(math.sqrt(two_dg * abs(turn) / ayaw), 1.0), turn)
+        return self._limited(vx * speed / most, vy * speed / most, dyaw, g_now)
+
+    def _limited(self, dx: float, dy: float, dyaw: float, g_now: Pose) -> Pose:
+        """The wanted command (dx, dy, dyaw) within the step's box and the command limit."""
+        change, limit = self.model.max_change, self.model.command_limit
         norm = abs(dx) + abs(dy) + abs(dyaw)
         scale = limit / norm if norm > limit else 1.0
         g = [_within(d * scale, n, change) for d, n in zip((dx, dy, dyaw), g_now, strict=True)]
@@ -175,8 +228,10 @@ class FootstepPlanner:
         target_leg: int,
         check: bool = True,
         must_arrive: bool = False,
+        circles: NDArray[np.float64] | None = None,
     ) -> list[PlannedStep]:
-        """Footsteps from the current feet (poses (2, 3), ``cpg.LEGS`` order) to the target.
+        """Footsteps from the current feet (poses (2, 3), ``cpg.LEGS`` order) to the target,
+        around ``circles`` (n, 3: x, y, radius [m], ``route.inflate``) where given.
 
         ``check`` refuses a target under the robot's own feet; re-plans while walking skip it, since
         the other foot may pass near the target on the way. ``must_arrive`` refuses a target the
@@ -205,8 +260,33 @@ class FootstepPlanner:
         stance = _stance(target, partner, target_leg)
         g = _floats(np.asarray(g_now, dtype=np.float64))
         steps: list[PlannedStep] = []
+        around = circles is not None and len(circles) > 0
+        # the path's corners, computed once: a corner is dropped once passed, or once the next
+        # is in sight (``choose``, re-planning from every footstep, finds the path anew)
+        if around:
+            circles = fit(circles, start, stance)  # as ``route`` shrinks them
+        via = route(start, stance, circles).tolist() if around else [stance[:2]]
+        circle_list = circles.tolist() if around else []
         for _ in range(self.config.max_steps):
-            g, pose, final = self._choose(feet, support_leg, g, target, target_leg, partner, stance)
+            if len(via) > 1:
+                here = midpose(feet[0], feet[1])
+                while len(via) > 1 and (
+                    math.hypot(via[0][0] - here[0], via[0][1] - here[1]) < VIA_PASSED
+                    or clear(here, via[1], circle_list)
+                ):
+                    via = via[1:]
+            if len(via) > 1:
+                left = math.hypot(via[0][0] - here[0], via[0][1] - here[1]) + sum(
+                    math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(via)
+                )
+                g = self._toward(here, via[0], left, g)
+                leg = 1 - support_leg
+                pose = compose(feet[support_leg], self.model.footstep_tuple(g, leg))
+                final = False
+            else:
+                g, pose, final = self._choose(
+                    feet, support_leg, g, target, target_leg, partner, stance, around
+                )
             leg = 1 - support_leg
             feet[leg] = pose
             support_leg = leg
