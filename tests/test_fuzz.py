@@ -36,7 +36,7 @@ class Case:
 
     name: str
     argv: list[str]
-    build: str = ""  # "session", "robot", "model", "steps", or nothing
+    build: str = ""  # "session", "robot", "model", "steps", "obstacles", or nothing
     mutation: dict = field(default_factory=dict)
     may_succeed: bool = False  # damage that no check can see: success allowed, if plausible
 
@@ -334,6 +334,33 @@ def _cases() -> list[Case]:
         ),
     ]:
         cases.append(Case(name, argv, build))
+    # -- stepcast kick (issue 29): balls, goals and obstacles files it cannot use
+    kick = ["kick", "--out", "{out}/k", "--no-gif"]
+    one = "[[obstacle]]\nx = 1.0\ny = 0.0\n"
+    for name, extra, raw in [
+        ("kick-ball-inside-obstacle", ["--ball", "1.05,0", "--goal", "3,0"], one),
+        ("kick-obstacle-on-robot", ["--ball", "1,0.5", "--goal", "3,0"], "[[obstacle]]\nx = 0.1\ny = 0\n"),
+        ("kick-goal-nan", ["--ball", "1,0", "--goal", "nan,0"], ""),
+        ("kick-ball-inf", ["--ball", "inf,0", "--goal", "3,0"], ""),
+        ("kick-goal-on-ball", ["--ball", "1,0", "--goal", "1.01,0"], ""),
+        ("kick-ball-out-of-reach", ["--ball", "30,0", "--goal", "31,0"], ""),
+        ("kick-ball-three-values", ["--ball", "1,0,0", "--goal", "3,0"], ""),
+        ("kick-obstacles-not-toml", ["--ball", "1,0", "--goal", "3,0"], "x = = 1\n"),
+        ("kick-obstacles-no-y", ["--ball", "1,0", "--goal", "3,0"], "[[obstacle]]\nx = 0.5\n"),
+        ("kick-obstacles-extra-key", ["--ball", "1,0", "--goal", "3,0"], one + "z = 1\n"),
+        ("kick-obstacles-text", ["--ball", "1,0", "--goal", "3,0"], "[[obstacle]]\nx = 'a'\ny = 0\n"),
+        ("kick-obstacles-too-fast", ["--ball", "1,0", "--goal", "3,0"], one + "vx = 1.0\n"),
+        ("kick-obstacles-too-many", ["--ball", "2,0", "--goal", "3,0"], one * 4),
+        ("kick-obstacles-other-table", ["--ball", "1,0", "--goal", "3,0"], "[robot]\nx = 1\n"),
+        ("kick-obstacles-not-tables", ["--ball", "1,0", "--goal", "3,0"], "obstacle = 3\n"),
+        ("kick-naive-and-model", ["--ball", "1,0", "--goal", "3,0", "--naive", "--model", "{input}/m.json"], ""),
+    ]:  # fmt: skip
+        obstacles = ["--obstacles", "{input}/obstacles.toml"] if raw else []
+        cases.append(Case(name, [*kick, *extra, *obstacles], "obstacles", {"raw": raw}))
+    cases.append(
+        Case("kick-obstacles-missing", [*kick, "--ball", "1,0", "--goal", "3,0", "--obstacles",
+                                         "{input}/none.toml"])
+    )  # fmt: skip
     return cases
 
 
@@ -420,6 +447,9 @@ def _build(case: Case, tmp: Path, small_session: Path, good: dict[str, Path]) ->
             else "name = 'ok'\n"
         )
         (inputs / "robot.toml").write_text(text)
+    elif case.build == "obstacles":
+        if m["raw"]:
+            (inputs / "obstacles.toml").write_text(m["raw"])
     elif case.build == "model":
         shutil.copy(good["model"], inputs / "model.json")
         if "json" in m:

@@ -63,6 +63,17 @@ def _three(text: str, names: str = "X,Y,HEADING") -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
+def _two(text: str) -> tuple[float, float]:
+    """Two numbers X,Y [m]; ``stepcast kick`` says which it can use."""
+    try:
+        values = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: need two numbers X,Y [m]") from None
+    if len(values) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: need two comma-separated values X,Y [m]")
+    return values  # type: ignore[return-value]
+
+
 def _command(text: str) -> tuple[float, float, float]:
     values = _three(text, "SAGITTAL,LATERAL,TURN")
     if not all(-1.0 <= v <= 1.0 for v in values):
@@ -106,7 +117,8 @@ def _negative_values(argv: Sequence[str]) -> list[str]:
     """``--command -1,0,0`` as ``--command=-1,0,0``: argparse takes "-1,0,0" for an option."""
     out: list[str] = []
     for token in argv:
-        if out and out[-1] in ("--command", "--target") and _NEGATIVE_LIST.fullmatch(token):
+        lists = ("--command", "--target", "--ball", "--goal")
+        if out and out[-1] in lists and _NEGATIVE_LIST.fullmatch(token):
             out[-1] = f"{out[-1]}={token}"
         else:
             out.append(token)
@@ -200,6 +212,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--foot", choices=("left", "right"), required=True, help="the foot to place")
     p.add_argument("--seed", type=_seed, default=1, help="capture noise seed")
+    feedback(p)
+
+    p = command("kick", "walk to a ball and kick it toward a goal", "directory for the kick")
+    p.add_argument("--robot", default="ariane", help="robot to walk (default: ariane)")
+    p.add_argument("--ball", type=_two, required=True, help="the ball's X,Y [m] from the robot")
+    p.add_argument("--goal", type=_two, required=True, help="X,Y [m] to kick the ball toward")
+    p.add_argument("--obstacles", type=Path, help="other robots, a TOML file (docs/planning.md)")
+    p.add_argument("--model", type=Path, help="footprint model file (default: kinematic)")
+    p.add_argument("--naive", action="store_true", help="the naive controller, no planner")
+    p.add_argument("--seed", type=_seed, default=1, help="capture noise seed")
+    p.add_argument("--no-gif", action="store_true", help="write no GIF of the walk")
     feedback(p)
 
     p = command("render", "picture the robot (PNG) or animate a session", "PNG, GIF or MP4")
@@ -358,6 +381,37 @@ def _plan(args: argparse.Namespace) -> str:
     return f"{args.foot} foot: {walk.describe()} -> {args.out}", 1 if walk.fell else 0
 
 
+def _kick(args: argparse.Namespace) -> tuple[str, int]:
+    import numpy as np
+
+    from stepcast.report.kick import KickInputError, kick_to, read_obstacles
+
+    if args.naive and args.model:
+        raise KickInputError("--naive walks without a model: give --naive or --model, not both")
+    individual = _robot(args)
+    _claim(args, "directory", args.model, args.obstacles)
+    obstacles = read_obstacles(args.obstacles) if args.obstacles else []
+    predictor = None if args.naive else _footprint_predictor(args.model, individual)
+    k = kick_to(individual, predictor, np.array(args.ball), np.array(args.goal), obstacles,
+                args.seed, args.out, gif=not args.no_gif)  # fmt: skip
+    return f"{k.describe()} -> {args.out}", 1 if k.fell else 0
+
+
+def _footprint_predictor(model: Path | None, individual):  # -> Predictor
+    """The planner's predictor: a footprint model file, or the kinematic model."""
+    from stepcast.predict.base import FOOTPRINT, require_target
+    from stepcast.predict.kinematic import KinematicPredictor
+    from stepcast.predict.model_file import load_model
+
+    if model is None:
+        return KinematicPredictor(individual.gait, individual.dimensions)
+    predictor = load_model(model, individual.gait)
+    require_target(
+        predictor, FOOTPRINT, "the planner (it steps from where each foot landed)", str(model)
+    )
+    return predictor
+
+
 def _render(args: argparse.Namespace) -> str:
     from stepcast.sim.render import render
 
@@ -406,7 +460,7 @@ def _study(args: argparse.Namespace) -> str:
     return f"{results.headline()}\nreport: {args.out / 'report.html'}"
 
 
-HANDLERS = {"tune": _tune, "study": _study, "walk": _walk, "steps": _steps, "fit": _fit, "predict": _predict, "plan": _plan,
+HANDLERS = {"tune": _tune, "study": _study, "walk": _walk, "steps": _steps, "fit": _fit, "predict": _predict, "plan": _plan, "kick": _kick,
             "reproduce": _reproduce, "report": _report, "render": _render,
             "odometry": _odometry, "population": _population}  # fmt: skip
 
