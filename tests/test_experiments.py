@@ -261,10 +261,28 @@ def test_the_run_steps_on_tennis_balls_and_reports_it(quick_results):
     assert "came down on a tennis ball" in report  # the claim's rule
 
 
+def test_the_run_kicks_balls_around_obstacles_and_reports_it(quick_results):
+    """Issue 29: every method kicks a KidSize ball on the same robots; each kick is a row of
+    kick.parquet with what the ball did and the obstacles it met, and the report judges the
+    issue's goals (80 % on target, no obstacle touched) in its kick section."""
+    out, metrics = quick_results
+    robots = ["ariane", "conny"] + (["op3"] if op3_available() else [])
+    rows = pd.read_parquet(out / "kick.parquet")
+    assert sorted(rows["robot"].unique()) == robots
+    assert len(rows) == len(robots) * 3 * ReproduceConfig.quick().kicks
+    assert (rows["obstacle_touches"] >= 0).all() and rows["hit"].dtype == bool
+    assert (rows["hit"] <= rows["on_target"]).all()  # a success is on target, and more
+    summary = metrics["kick"]["summary"]["ariane"]["planner, learned model"]
+    assert summary["kicks"] == ReproduceConfig.quick().kicks
+    report = (out / "report.md").read_text()
+    assert "## Kicking a ball toward a goal, around other robots (beyond the paper)" in report
+    assert "of kicks on target with the learned planner: ariane" in report
+
+
 def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_path, monkeypatch):
     """Issue 13: with feedback off, metrics.json of the paper's experiments is the same, bit for
-    bit: everything but the feedback section and the tennis ball's (walked with feedback where
-    the run has it, open loop without). Run in this process, against the fixture's run on a
+    bit: everything but the feedback section, the tennis ball's and the kick's (walked with
+    feedback where the run has it, open loop without). Run in this process, against the fixture's run on a
     local cluster: the engine does not change a bit either."""
     from stepcast.engine import Engine
     from stepcast.report import document
@@ -279,8 +297,11 @@ def test_feedback_off_leaves_every_other_metric_as_it_was(quick_results, tmp_pat
     )
     assert "feedback" not in off.metrics and "imported" not in off.metrics
     off.metrics["config"].pop("imported")
-    assert {r["mode"] for r in off.metrics.pop("ball")["robots"].values()} == {OPEN_LOOP}
-    expected = {k: v for k, v in metrics.items() if k not in ("feedback", "imported", "ball")}
+    for section in ("ball", "kick"):
+        assert {r["mode"] for r in off.metrics.pop(section)["robots"].values()} == {OPEN_LOOP}
+    expected = {
+        k: v for k, v in metrics.items() if k not in ("feedback", "imported", "ball", "kick")
+    }
     expected["config"] = {k: v for k, v in metrics["config"].items() if k != "imported"}
     assert json.dumps(off.metrics) == json.dumps(expected)
 

@@ -20,11 +20,18 @@ import pandas as pd
 from stepcast.intervals import BLOCK_SECONDS, RESAMPLES, compare
 from stepcast.plan.ball import TOE_OVERLAP
 from stepcast.plan.closed_loop import HIT_POSITION, HIT_YAW, TIGHTER_CM
+from stepcast.plan.kick import DIRECTION_TOLERANCE, MIN_ROLL, OFFSETS
 from stepcast.predict.validation import BASELINE_PREDICTORS, PREDICTORS
 from stepcast.report.claims import PAPER_TABLE_1, interval_text, number_text, paper_claims
+from stepcast.report.kick import BALL_DISTANCE, MAX_OBSTACLES
 from stepcast.report.planning import METHODS, TARGET_DISTANCE
 from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP, one, select
-from stepcast.sim.ball import TENNIS_BALL
+from stepcast.sim.ball import KIDSIZE_BALL, TENNIS_BALL
+from stepcast.sim.obstacles import MAX_SPEED as OBSTACLE_SPEED
+from stepcast.sim.obstacles import RADIUS as OBSTACLE_RADIUS
+
+#: the issue's goal for kicks on target with the learned planner
+KICK_GOAL = 0.8
 
 if TYPE_CHECKING:
     from stepcast.report.results import Results
@@ -643,6 +650,91 @@ def _ball(t: pd.DataFrame, about: dict) -> list[str]:
     ]
 
 
+def _kick(t: pd.DataFrame, about: dict) -> list[str]:
+    """The kicks: each method's successes, the ball's direction and roll, obstacle touches, and
+    the issue's goals judged on their intervals."""
+    kick = select(t, section="kick")
+    if kick.empty:
+        return []
+    rows, pairs, goals = [], [], []
+    low, high = BALL_DISTANCE
+    for (robot, mode), mine in kick.groupby(["robot", "mode"], sort=False):
+        for method in [m for m in METHODS if (mine["model"] == m).any()]:
+            at = select(mine, model=method)
+            v = functools.partial(one, at)
+
+            def value(metric: str, v=v) -> float:
+                return v(metric=metric)["value"]
+
+            rows.append(
+                [robot, mode, method, interval_text(v(metric="hit_share"), 0, 100),
+                 interval_text(v(metric="on_target_share"), 0, 100),
+                 number_text(100 * value("kicked_share"), 0),
+                 f"{number_text(value('direction_error_median_deg'), 1)} / "
+                 f"{number_text(value('direction_error_p95_deg'), 1)}",
+                 number_text(value("deflection_median_deg"), 1),
+                 number_text(value("roll_median_m"), 2),
+                 f"{value('obstacle_touch_steps'):.0f} / {value('kicks_touching_obstacles'):.0f}",
+                 f"{value('falls'):.0f}", number_text(value("steps_median"), 0)]
+            )  # fmt: skip
+        pairs += _hit_differences(robot, mode, mine)
+        aimed = one(mine, model=METHODS[0], metric="on_target_share")
+        verdict = (
+            "met" if aimed["low"] >= KICK_GOAL
+            else "not met" if aimed["high"] < KICK_GOAL
+            else f"undecided (the interval spans {KICK_GOAL:.0%})"
+        )  # fmt: skip
+        goals.append(f"{robot} {interval_text(aimed, 0, 100)} %: {verdict}")
+    touches = select(kick, metric="kicks_touching_obstacles")["value"].sum()
+    with_obstacles = select(kick, metric="kicks_with_obstacles")["value"].sum()
+    return [
+        "",
+        "## Kicking a ball toward a goal, around other robots (beyond the paper)",
+        "",
+        f"A KidSize ball ({100 * KIDSIZE_BALL.diameter:g} cm, {1000 * KIDSIZE_BALL.mass:g} g) "
+        f"{low:g}-{high:g} m from the robot in any direction, a goal in any direction from it, "
+        f"and 0-{MAX_OBSTACLES} other robots ({100 * 2 * OBSTACLE_RADIUS:g} cm cylinders, half "
+        f"of them walking to and fro at {100 * OBSTACLE_SPEED:g} cm/s) between the robot and the "
+        f"ball: {about['config']['kicks']} kicks per robot and method. The robot walks around "
+        "the obstacles and the ball to a staging pose behind the ball, facing the goal, "
+        "re-planned from every measured footstep, ball and obstacle, then walks on through the "
+        "ball: the kicking foot's swing meets it. The planners choose the kicking foot and "
+        f"the kick's heading (within {max(abs(np.degrees(OFFSETS))):g}° of the goal's "
+        "direction) by forecasting the steps of each of the 8 approaches with their own model; "
+        "the naive controller kicks straight at the goal with the foot on the ball's side, on "
+        "the same path around the obstacles. A success: the ball rolls within "
+        f"{np.degrees(DIRECTION_TOLERANCE):g}° of the goal's direction and at least "
+        f"{MIN_ROLL:g} m, nothing of the robot touches an obstacle, and it does not fall. "
+        "Shares with the exact binomial 95 % interval; the direction and roll of the kicks "
+        "that met the ball; deflection: how far outward of the kick's heading (toward the "
+        "kicking foot's side) the ball left.",
+        *_table(
+            [
+                "robot",
+                "mode",
+                "method",
+                "success [%]",
+                "on target [%]",
+                "met the ball [%]",
+                "direction error, median / p95 [°]",
+                "deflection, median [°]",
+                "roll, median [m]",
+                "obstacle touches (steps / kicks)",
+                "falls",
+                "steps (median)",
+            ],
+            rows,
+        ),
+        "Methods on the same kicks: the difference of success shares [percentage points] with "
+        "the paired bootstrap interval over kicks.",
+        *_table(["robot", "mode", "A vs B", "A - B [pp]", "verdict"], pairs),
+        f"The goal of at least {KICK_GOAL:.0%} of kicks on target with the learned planner: "
+        + "; ".join(goals)
+        + f". No contact with an obstacle: {touches:.0f} of {with_obstacles:.0f} kicks with "
+        "obstacles (every robot and method) touched one.",
+    ]
+
+
 def _planning(t: pd.DataFrame, about: dict, shown: set[str]) -> list[str]:
     """One section of the report, in reading order (long on purpose: its tables and its
     sentences, each made from the rows it reads)."""
@@ -930,6 +1022,7 @@ def report_markdown(
         _dead_reckoning(table, shown),
         _planning(table, about, shown),
         _ball(table, about),
+        _kick(table, about),
         _feedback(table, about, shown),
         _detection(table),
         _choices(),

@@ -360,23 +360,18 @@ def run_feedback(
     return Feedback(metrics, feedback_steps, planning)
 
 
-def run_ball(
+def _soccer_robots(
     footprint: dict[str, FittedModel],
     individuals: dict[str, Individual],
     imported: tuple[str, ...],
     config: ReproduceConfig,
     models_folder: Path,
-    engine: Engine | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> tuple[Planning, dict[str, dict[str, str]]]:
-    """Every method stepping onto a tennis ball (``planning.evaluate_planning`` with a ball):
-    ``config.robots`` with feedback where the run has it (their learned models fitted on those
-    steps) and the first of ``imported``, open loop; returns the walks and, per robot, its group
-    and mode (``metrics["ball"]["robots"]``)."""
+) -> tuple[dict[str, Individual], dict[str, dict[str, object]], dict[str, dict[str, str]]]:
+    """The robots that walk onto a ball and kick one: ``config.robots`` with feedback where the
+    run has it (their learned models fitted on those steps) and the first of ``imported``, open
+    loop; per robot its individual, its learned and kinematic predictors, its group and mode."""
     from stepcast.predict.model_file import load_model
-    from stepcast.report.planning import evaluate_planning, summarise_ball
     from stepcast.report.tables import DESIGNED, FEEDBACK, IMPORTED, OPEN_LOOP
-    from stepcast.sim.ball import TENNIS_BALL
 
     walkers, predictors, about = {}, {}, {}
     _, target = PLANNING_MODEL
@@ -397,6 +392,27 @@ def run_ball(
         about[robot] = {"group": IMPORTED, "mode": OPEN_LOOP}
     for robot, individual in walkers.items():
         predictors[robot]["kinematic"] = KinematicPredictor(individual.gait, individual.dimensions)
+    return walkers, predictors, about
+
+
+def run_ball(
+    footprint: dict[str, FittedModel],
+    individuals: dict[str, Individual],
+    imported: tuple[str, ...],
+    config: ReproduceConfig,
+    models_folder: Path,
+    engine: Engine | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Planning, dict[str, dict[str, str]]]:
+    """Every method stepping onto a tennis ball (``planning.evaluate_planning`` with a ball) on
+    ``_soccer_robots``; returns the walks and, per robot, its group and mode
+    (``metrics["ball"]["robots"]``)."""
+    from stepcast.report.planning import evaluate_planning, summarise_ball
+    from stepcast.sim.ball import TENNIS_BALL
+
+    walkers, predictors, about = _soccer_robots(
+        footprint, individuals, imported, config, models_folder
+    )
     rows = evaluate_planning(
         predictors,
         config.ball_placements,
@@ -407,6 +423,26 @@ def run_ball(
         ball=TENNIS_BALL,
     )
     return Planning(summarise_ball(rows), rows), about
+
+
+def run_kick(
+    footprint: dict[str, FittedModel],
+    individuals: dict[str, Individual],
+    imported: tuple[str, ...],
+    config: ReproduceConfig,
+    models_folder: Path,
+    engine: Engine | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Planning, dict[str, dict[str, str]]]:
+    """Every method kicking a KidSize ball toward a goal around 0-3 other robots
+    (``kick.evaluate_kicks``, ``config.kicks`` per robot and method) on ``_soccer_robots``."""
+    from stepcast.report.kick import evaluate_kicks, summarise_kicks
+
+    walkers, predictors, about = _soccer_robots(
+        footprint, individuals, imported, config, models_folder
+    )
+    rows = evaluate_kicks(predictors, walkers, config.kicks, config.seed, engine, progress=progress)
+    return Planning(summarise_kicks(rows), rows), about
 
 
 def imported_robots(config: ReproduceConfig) -> tuple[str, ...]:
@@ -523,6 +559,7 @@ def _metrics(
     feedback: Feedback | None,
     imported: Imported | None,
     ball: tuple[Planning, dict[str, dict[str, str]]] | None = None,
+    kick: tuple[Planning, dict[str, dict[str, str]]] | None = None,
 ) -> dict[str, object]:
     """Every measured number, nested by experiment (``Results.metrics``); ``report.tables.tidy``
     makes ``metrics.json`` and ``tables.parquet`` of it (``docs/metrics.md``)."""
@@ -542,6 +579,7 @@ def _metrics(
             **({"feedback": feedback.metrics} if feedback is not None else {}),
             **({"imported": imported.metrics} if imported else {}),
             **({"ball": {**ball[0].metrics(), "robots": ball[1]}} if ball else {}),
+            **({"kick": {**kick[0].metrics(), "robots": kick[1]}} if kick else {}),
         }
     )
 
@@ -623,8 +661,13 @@ def reproduce(
             of_ball = (footprint, individuals, imported if found else (), config, tmp / "models")
             ball = stages.run("ball", lambda: run_ball(*of_ball, engine, stages.progress("ball")))
             write_table(pd.DataFrame(ball[0].rows), tmp / "ball.parquet")
+        kick = None
+        if config.kicks:
+            of_kick = (footprint, individuals, imported if found else (), config, tmp / "models")
+            kick = stages.run("kick", lambda: run_kick(*of_kick, engine, stages.progress("kick")))
+            write_table(pd.DataFrame(kick[0].rows), tmp / "kick.parquet")
         metrics = _metrics(
-            config, extracted[0], steps, experiments, planning, feedback, found, ball
+            config, extracted[0], steps, experiments, planning, feedback, found, ball, kick
         )
         table = tidy(metrics)
         write_table(table, tmp / "tables.parquet")
@@ -695,6 +738,7 @@ def study(
         robots=(individual.name,),
         planning_targets=targets,
         ball_placements=targets,
+        kicks=targets,
         feedback=False,
         imported=(),
     )

@@ -35,6 +35,8 @@ class ReproduceConfig:
     #: tennis balls per robot and method to step on (at the first targets' positions): ariane and
     #: conny (with feedback where the run has it) and the first imported robot
     ball_placements: int = 100
+    #: kicks per robot and method (the same robots): a KidSize ball toward a goal, 0-3 obstacles
+    kicks: int = 100
     #: also walk every robot with trunk-attitude feedback (the shipped gains) and report it beside
     #: the open loop; its settings are in ``metrics["feedback"]``, not in ``metrics["config"]``
     feedback: bool = True
@@ -64,6 +66,7 @@ class ReproduceConfig:
             learning_sizes=(20, 50, 100),
             planning_targets=2,
             ball_placements=2,
+            kicks=2,
         )
 
 

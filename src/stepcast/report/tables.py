@@ -211,6 +211,24 @@ def _ball(ball: dict) -> Iterator[dict]:
                               **keys)  # fmt: skip
 
 
+def _kick(kick: dict) -> Iterator[dict]:
+    for robot, methods in kick["summary"].items():
+        keys = {"section": "kick", "robot": robot, **kick["robots"][robot]}
+        for method, r in methods.items():
+            n = r["kicks"]
+            for metric in ("hit_share", "on_target_share"):
+                yield _row(metric, r[metric], n, r[f"{metric}_ci"], model=method, **keys)
+            for metric in (
+                "kicked_share", "direction_error_median_deg", "direction_error_p95_deg",
+                "deflection_median_deg", "roll_median_m", "obstacle_touch_steps",
+                "kicks_touching_obstacles", "kicks_with_obstacles", "falls", "steps_median",
+            ):  # fmt: skip
+                yield _row(metric, r[metric], n, model=method, **keys)
+        for name, c in kick["comparisons"].get(robot, {}).items():
+            yield _difference(name, c["hit_share_difference"], c["targets"], "hit_share_difference",
+                              **keys)  # fmt: skip
+
+
 def _detection(detection: dict, group: str, mode: str) -> Iterator[dict]:
     for session, d in detection.items():
         keys = {"section": "detection", "group": group, "robot": d["robot"], "mode": mode}
@@ -282,6 +300,8 @@ def tidy(metrics: dict) -> pd.DataFrame:
         rows += list(_group(metrics["imported"], IMPORTED))
     if metrics.get("ball") is not None:
         rows += list(_ball(metrics["ball"]))
+    if metrics.get("kick") is not None:
+        rows += list(_kick(metrics["kick"]))
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     duplicated = table.duplicated(list(KEYS))
     if duplicated.any():  # a flattening bug: two numbers under one name
