@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from stepcast.cli import main
-from stepcast.errors import PlanningError
 from stepcast.gait.cpg import LEFT, RIGHT
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.kick import OFFSETS, approaches, forecast_steps, staging_target
@@ -65,11 +64,12 @@ def test_circles_over_the_start_or_the_goal_shrink_to_leave_them_out():
     assert np.allclose(route((0, 0), (2, 0), circles)[-1], (2, 0))
 
 
-def test_no_path_through_a_ring_of_circles_is_an_error():
+def test_where_robots_close_the_way_the_route_is_the_straight_line():
+    """A goal inside a ring of circles has no path around them: the walk goes straight on
+    (and counts what it touches) rather than stopping (a reproduce run stopped on one)."""
     angles = np.linspace(0, 2 * math.pi, 12, endpoint=False)
     ring = np.column_stack([2 + np.cos(angles), np.sin(angles), np.full(12, 0.35)])
-    with pytest.raises(PlanningError, match="no path around the obstacles"):
-        route((0, 0), (2, 0), ring)
+    assert route((0, 0), (2, 0), ring).tolist() == [[2.0, 0.0]]
 
 
 def test_the_scalar_segment_check_agrees_with_the_array_one():

@@ -38,7 +38,10 @@ KICK_GAP = 0.20  # [m]: from the kicking foot's toe to the ball at the staging p
 #: by default; a gait that can walk faster kicks harder (``kick_ball``'s ``forward``)
 KICK_FORWARD = 0.6
 KICK_STEPS = 8  # steps of walking on that may pass before the kicking foot meets the ball
-CLEARANCE = 0.05  # [m]: what the feet keep from an obstacle, on the planned path
+CLEARANCE = 0.05  # [m]: what the robot keeps from an obstacle, on the planned path
+#: a robot that moved more than ``MOVING`` [m] since the step before is walking: its circle
+#: covers where it goes in the next ``AHEAD`` steps at that pace
+MOVING, AHEAD = 0.004, 4
 BALL_CLEARANCE = 0.03  # [m]: the same from the ball on the way to the staging pose
 #: before the kick: steps on the spot until every command component is below ``SETTLED``, and
 #: walks to the staging pose again (at most ``RESTAGE``) until the kicking foot stands within
@@ -239,8 +242,17 @@ def kick_ball(
     def direction(ball: NDArray[np.float64]) -> float:
         return math.atan2(goal[1] - ball[1], goal[0] - ball[0])
 
+    sighted: list[NDArray[np.float64]] = []  # the obstacles where last seen
+
     def circles(ball: NDArray[np.float64]) -> NDArray[np.float64]:
-        others = inflate(robot.obstacles_seen(), obstacle_radius, CLEARANCE, robot.radius)
+        now = robot.obstacles_seen()
+        # a walking robot: the circle covers where it walks in the next ``AHEAD`` steps, from
+        # its motion since the last sighting (one step: the capture's noise is far smaller)
+        moved = now - sighted[0] if sighted else np.zeros_like(now)
+        sighted[:] = [now]
+        moved[np.hypot(*moved.T) < MOVING] = 0.0
+        others = inflate(now + AHEAD / 2 * moved, obstacle_radius, CLEARANCE, robot.radius)
+        others[:, 2] += AHEAD / 2 * np.hypot(*moved.T)
         # the ball's circle: for the feet (arms pass over it), within what the staging stance
         # leaves (it stands beside the ball)
         behind = foot_length / 2 + ball_radius + KICK_GAP

@@ -17,8 +17,6 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stepcast.errors import PlanningError
-
 SIDES = 8  # the polygon drawn around each circle
 #: a circle's polygon corners lie this far outside it, relative to its radius, beyond the
 #: circumscribed polygon's: the polygon's own sides then clear the circle
@@ -87,7 +85,8 @@ _RING = np.column_stack([np.cos(_ANGLES), np.sin(_ANGLES)]) * _OUTSIDE
 
 def route(start: ArrayLike, goal: ArrayLike, circles: NDArray[np.float64]) -> NDArray[np.float64]:
     """The via points (k, 2) from ``start`` to ``goal`` (x, y) around ``circles``, ending with the
-    goal: just the goal where the line to it is clear (``routes`` of one goal)."""
+    goal: just the goal where the line to it is clear, or where no path reaches it
+    (``routes`` of one goal)."""
     return routes(start, np.asarray(goal, dtype=np.float64)[None, :2], circles)[0]
 
 
@@ -96,11 +95,9 @@ def routes(
 ) -> list[NDArray[np.float64]]:
     """``route`` from ``start`` to each of ``goals`` (k, 2) on one visibility graph (the
     forecast of several approaches, ``plan.kick``). Circles that hold the start or a goal
-    shrink to leave them out (``fit``).
-
-    Raises:
-        PlanningError: no path around the circles reaches a goal.
-    """
+    shrink to leave them out (``fit``). Where no path around them reaches a goal (robots that
+    close the way, for a moment), the route is the straight line to it: the walk goes on, and
+    whatever it touches counts (a reproduce run stopped on one, tests/test_kick.py)."""
     start = np.asarray(start, dtype=np.float64)[:2]
     goals = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
     circles = fit(circles, start, *goals)
@@ -125,9 +122,8 @@ def routes(
     for goal, costs in zip(goals, total, strict=True):
         at = int(np.argmin(costs))
         if not np.isfinite(costs[at]):
-            raise PlanningError(
-                f"no path around the obstacles reaches the goal ({goal[0]:.2f}, {goal[1]:.2f}) m"
-            )
+            out.append(goal[None].copy())
+            continue
         path = [at]
         while path[-1] != 0:
             path.append(int(previous[path[-1]]))

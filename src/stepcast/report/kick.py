@@ -218,7 +218,8 @@ def summarise_kicks(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[s
                 continue
             n, wins = len(mine), sum(r["hit"] for r in mine)
             aimed = sum(r["on_target"] for r in mine)
-            kicked = [r for r in mine if r["kicked"]]
+            # the kicks that met the ball and watched it roll (a fall after the touch has none)
+            kicked = [r for r in mine if r["kicked"] and np.isfinite(r["direction_error_deg"])]
             errors = np.array([r["direction_error_deg"] for r in kicked])
             rolls = np.array([r["roll"] for r in kicked])
             out[robot][method] = {
@@ -227,7 +228,7 @@ def summarise_kicks(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[s
                 "hit_share_ci": list(share_interval(wins, n)[1:]),
                 "on_target_share": aimed / n,
                 "on_target_share_ci": list(share_interval(aimed, n)[1:]),
-                "kicked_share": len(kicked) / n,
+                "kicked_share": sum(r["kicked"] for r in mine) / n,
                 "direction_error_median_deg": float(np.median(errors)) if len(kicked) else math.nan,
                 "direction_error_p95_deg": (
                     float(np.percentile(errors, 95)) if len(kicked) else math.nan
