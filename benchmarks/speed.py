@@ -125,6 +125,77 @@ def ball_contacts(quick: bool) -> list[Row]:
     ]
 
 
+@benchmark("approach_speed")
+def approach_speed(quick: bool) -> list[Row]:
+    """A 2 m approach around 3 obstacles (other robots between the start and the target) planned
+    with the learned model of ``plan_speed``, against the same plans with nothing in the way;
+    and the forecast of 8 kick approaches (``plan.kick.forecast_steps``) against one such plan,
+    with how well it ranks the plans' own step counts."""
+    from scipy.stats import spearmanr
+
+    from stepcast.plan.kick import approaches, forecast_steps, staging_target
+    from stepcast.plan.route import inflate
+    from stepcast.sim.obstacles import RADIUS
+
+    repeats = 3 if quick else 25
+    gait = ariane().gait
+    rng = np.random.default_rng(0)
+    g, leg = rng.uniform(-1, 1, (2000, 3)), rng.integers(0, 2, 2000)
+    kinematic = KinematicPredictor(gait)
+    learned = TermPredictor("hybrid", "footprint", gait).fit(g, leg, kinematic.footsteps(g, leg))
+    planner = FootstepPlanner(FootstepModel(learned, gait))
+    walker = Walker(ariane())
+    feet, reach = walker.feet(), walker.radius
+    problems = []  # per direction: the target, and three robots on the way (left, on, right)
+    for a, h in zip(np.linspace(0, 2 * math.pi, 8, endpoint=False), np.linspace(-3, 3, 8),
+                    strict=True):  # fmt: skip
+        u, n = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+        others = [0.7 * u + 0.2 * n, 1.1 * u - 0.05 * n, 1.5 * u + 0.25 * n]
+        problems.append(((2 * u[0], 2 * u[1], h), inflate(others, RADIUS, 0.05, reach)))
+    times = {"around": [], "straight": []}
+    for _ in range(repeats):
+        for target, circles in problems:
+            for name, c in (("around", circles), ("straight", None)):
+                start = time.perf_counter()
+                planner.plan(feet, 0, np.zeros(3), target, 1, circles=c)
+                times[name].append(time.perf_counter() - start)
+    around, straight = (statistics.median(times[k]) for k in ("around", "straight"))
+    # the forecast: a ball 1.5 m away in each direction, the goal beyond it
+    cents = [offset[:2] for offset in walker.offsets]
+    forecasts, plans, forecast_times = [], [], []
+    for target, circles in problems:
+        ball = 0.75 * np.array(target[:2])
+        cands = approaches(float(target[2]))
+        targets = [staging_target(ball, c.heading, cents[c.leg], 0.12, 0.0685) for c in cands]
+        legs = [c.leg for c in cands]
+        for _ in range(repeats):
+            start = time.perf_counter()
+            f = forecast_steps(planner.model, feet, walker.swing_leg, targets, legs, circles)
+            forecast_times.append(time.perf_counter() - start)
+        forecasts += f.tolist()
+        plans += [len(planner.plan(feet, 1 - walker.swing_leg, np.zeros(3), t, lg, check=False,
+                                   circles=circles)) for t, lg in zip(targets, legs, strict=True)]  # fmt: skip
+    forecast = statistics.median(forecast_times)
+    rho = float(spearmanr(forecasts, plans)[0])
+    error = float(np.median(np.abs(np.array(forecasts) - np.array(plans))))
+    n = len(times["around"])
+    return [
+        Row(
+            "a 2 m approach around 3 obstacles, learned (hybrid, footprint) model",
+            f"{1000 * around:.1f} ms against {1000 * straight:.1f} ms with nothing in the way "
+            f"({around / straight:.2f} x; medians of {n})",
+            {"around_s": around, "straight_s": straight},
+        ),
+        Row(
+            "a forecast of the steps of 8 kick approaches, 3 obstacles",
+            f"{1000 * forecast:.2f} ms ({forecast / around:.2f} x one approach's plan; median of "
+            f"{len(forecast_times)}); against the plans' step counts: Spearman {rho:.2f}, "
+            f"median error {error:.0f} steps",
+            {"forecast_s": forecast, "spearman": rho, "median_error_steps": error},
+        ),
+    ]
+
+
 @benchmark("leg_solver")
 def leg_solver(quick: bool) -> list[Row]:
     """The Booster T1's joints through its own chain (inverse kinematics), per gait tick, against
