@@ -54,15 +54,20 @@ def prediction_speed(quick: bool) -> list[Row]:
     ]
 
 
+def _learned(gait: GaitConfig) -> TermPredictor:
+    """The hybrid footprint model fitted to 2000 kinematic footsteps (the planner's model)."""
+    rng = np.random.default_rng(0)
+    g, leg = rng.uniform(-1, 1, (2000, 3)), rng.integers(0, 2, 2000)
+    kinematic = KinematicPredictor(gait)
+    return TermPredictor("hybrid", "footprint", gait).fit(g, leg, kinematic.footsteps(g, leg))
+
+
 @benchmark("plan_speed")
 def plan_speed(quick: bool) -> list[Row]:
     """Building the planner for a model, and planning a 2 m walk, against one predictor call."""
     repeats = 3 if quick else 25
     gait = ariane().gait
-    rng = np.random.default_rng(0)
-    g, leg = rng.uniform(-1, 1, (2000, 3)), rng.integers(0, 2, 2000)
-    kinematic = KinematicPredictor(gait)
-    learned = TermPredictor("hybrid", "footprint", gait).fit(g, leg, kinematic.footsteps(g, leg))
+    kinematic, learned = KinematicPredictor(gait), _learned(gait)
     feet = Walker(ariane()).feet()
     directions = np.linspace(0, 2 * math.pi, 8, endpoint=False)
     targets = [
@@ -139,10 +144,7 @@ def approach_speed(quick: bool) -> list[Row]:
 
     repeats = 3 if quick else 25
     gait = ariane().gait
-    rng = np.random.default_rng(0)
-    g, leg = rng.uniform(-1, 1, (2000, 3)), rng.integers(0, 2, 2000)
-    kinematic = KinematicPredictor(gait)
-    learned = TermPredictor("hybrid", "footprint", gait).fit(g, leg, kinematic.footsteps(g, leg))
+    learned = _learned(gait)
     planner = FootstepPlanner(FootstepModel(learned, gait))
     walker = Walker(ariane())
     feet, reach = walker.feet(), walker.radius

@@ -52,26 +52,27 @@ _finite = _number(lambda v: True, "a finite number")
 _seed, _workers = _count(0, "a non-negative integer"), _count(1, "a whole number from 1")
 
 
-def _three(text: str, names: str = "X,Y,HEADING") -> tuple[float, float, float]:
-    """Three numbers; the stage that takes them says which values it can use."""
+def _numbers(text: str, names: str) -> tuple[float, ...]:
+    """As many comma-separated numbers as ``names`` has; the stage that takes them says which
+    values it can use."""
+    count = len(names.split(","))
     try:
         values = tuple(float(p) for p in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: need {names} numbers") from None
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r}: need three comma-separated values {names}")
-    return values  # type: ignore[return-value]
+    if len(values) != count:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: need {('two', 'three')[count - 2]} comma-separated values {names}"
+        )
+    return values
+
+
+def _three(text: str, names: str = "X,Y,HEADING") -> tuple[float, float, float]:
+    return _numbers(text, names)  # type: ignore[return-value]
 
 
 def _two(text: str) -> tuple[float, float]:
-    """Two numbers X,Y [m]; ``stepcast kick`` says which it can use."""
-    try:
-        values = tuple(float(p) for p in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: need two numbers X,Y [m]") from None
-    if len(values) != 2:
-        raise argparse.ArgumentTypeError(f"{text!r}: need two comma-separated values X,Y [m]")
-    return values  # type: ignore[return-value]
+    return _numbers(text, "X,Y")  # type: ignore[return-value]
 
 
 def _command(text: str) -> tuple[float, float, float]:

@@ -20,7 +20,7 @@ from stepcast.plan.footstep_model import FootstepModel, limit_for
 from stepcast.plan.kick import Kick, kick_ball
 from stepcast.plan.planner import FootstepPlanner, PlannerConfig
 from stepcast.predict.base import Predictor
-from stepcast.report.planning import METHODS
+from stepcast.report.planning import METHODS, per_method
 from stepcast.robot.individuals import Individual
 from stepcast.sim.ball import KIDSIZE_BALL, Ball
 from stepcast.sim.obstacles import MAX_SPEED, PATROL, RADIUS, Obstacle
@@ -205,47 +205,42 @@ def evaluate_kicks(
     return [row for part in engine.map(_kicks, jobs, progress) for row in part]
 
 
+def _kick_summary(mine: list[dict[str, object]]) -> dict[str, object]:
+    n, wins = len(mine), sum(r["hit"] for r in mine)
+    aimed = sum(r["on_target"] for r in mine)
+    # the kicks that met the ball and watched it roll (a fall after the touch has none)
+    kicked = [r for r in mine if r["kicked"] and np.isfinite(r["direction_error_deg"])]
+
+    def median(key: str, q: float = 50.0) -> float:
+        values = [r[key] for r in kicked]
+        if not values:
+            return math.nan
+        return float(np.median(values) if q == 50.0 else np.percentile(values, q))
+
+    return {
+        "kicks": n,
+        "hit_share": wins / n,
+        "hit_share_ci": list(share_interval(wins, n)[1:]),
+        "on_target_share": aimed / n,
+        "on_target_share_ci": list(share_interval(aimed, n)[1:]),
+        "kicked_share": sum(r["kicked"] for r in mine) / n,
+        "direction_error_median_deg": median("direction_error_deg"),
+        "direction_error_p95_deg": median("direction_error_deg", 95.0),
+        "deflection_median_deg": median("deflection_deg"),
+        "roll_median_m": median("roll"),
+        "obstacle_touch_steps": int(sum(r["obstacle_touches"] for r in mine)),
+        "kicks_touching_obstacles": int(sum(r["obstacle_touches"] > 0 for r in mine)),
+        "kicks_with_obstacles": int(sum(r["obstacles"] > 0 for r in mine)),
+        "falls": int(sum(r["fell"] for r in mine)),
+        "steps_median": float(np.median([r["steps"] for r in mine])),
+    }
+
+
 def summarise_kicks(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
     """Per robot and method: the share of successful kicks and of kicks on target (exact
-    binomial intervals), the direction error and roll of the kicks that met the ball, obstacle
-    touches (steps, and kicks with any), falls, steps."""
-    out: dict[str, dict[str, dict[str, object]]] = {}
-    for robot in sorted({r["robot"] for r in rows}):
-        out[robot] = {}
-        for method in METHODS:
-            mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
-            if not mine:
-                continue
-            n, wins = len(mine), sum(r["hit"] for r in mine)
-            aimed = sum(r["on_target"] for r in mine)
-            # the kicks that met the ball and watched it roll (a fall after the touch has none)
-            kicked = [r for r in mine if r["kicked"] and np.isfinite(r["direction_error_deg"])]
-            errors = np.array([r["direction_error_deg"] for r in kicked])
-            rolls = np.array([r["roll"] for r in kicked])
-            out[robot][method] = {
-                "kicks": n,
-                "hit_share": wins / n,
-                "hit_share_ci": list(share_interval(wins, n)[1:]),
-                "on_target_share": aimed / n,
-                "on_target_share_ci": list(share_interval(aimed, n)[1:]),
-                "kicked_share": sum(r["kicked"] for r in mine) / n,
-                "direction_error_median_deg": float(np.median(errors)) if len(kicked) else math.nan,
-                "direction_error_p95_deg": (
-                    float(np.percentile(errors, 95)) if len(kicked) else math.nan
-                ),
-                "deflection_median_deg": (
-                    float(np.median([r["deflection_deg"] for r in kicked]))
-                    if len(kicked)
-                    else math.nan
-                ),
-                "roll_median_m": float(np.median(rolls)) if len(kicked) else math.nan,
-                "obstacle_touch_steps": int(sum(r["obstacle_touches"] for r in mine)),
-                "kicks_touching_obstacles": int(sum(r["obstacle_touches"] > 0 for r in mine)),
-                "kicks_with_obstacles": int(sum(r["obstacles"] > 0 for r in mine)),
-                "falls": int(sum(r["fell"] for r in mine)),
-                "steps_median": float(np.median([r["steps"] for r in mine])),
-            }
-    return out
+    binomial intervals), the direction error, deflection and roll of the kicks that met the
+    ball, obstacle touches (steps, and kicks with any), falls, steps."""
+    return per_method(rows, _kick_summary)
 
 
 def read_obstacles(path: Path) -> list[Obstacle]:
@@ -344,18 +339,16 @@ def kick_to(
     planner = (
         None if predictor is None else FootstepPlanner(FootstepModel(predictor, individual.gait))
     )
-    if gif:  # the GIF first, into a temporary file beside ``out``'s: kicking runs once
-        with atomic_directory(out) as tmp:
+    with atomic_directory(out) as tmp:
+        if gif:  # the GIF streams as the physics runs
             with (
                 (tmp / "kick.gif").open("wb") as f,
-                WalkRecorder(walker, f, view=_view(ball, goal)) as rec,
+                WalkRecorder(walker, f, view=_view(ball, goal)) as recorder,
             ):
                 k = kick_once(walker, planner, ball, goal, obstacles)
-                rec.hold(1.0)
-            write_json(tmp / "kick.json", _kick_doc(individual, ball, goal, obstacles, k))
-        return k
-    k = kick_once(walker, planner, ball, goal, obstacles)
-    with atomic_directory(out) as tmp:
+                recorder.hold(1.0)  # a second more, the ball at rest
+        else:
+            k = kick_once(walker, planner, ball, goal, obstacles)
         write_json(tmp / "kick.json", _kick_doc(individual, ball, goal, obstacles, k))
     return k
 

@@ -192,43 +192,46 @@ def _method_summary(mine: list[dict[str, object]]) -> dict[str, object]:
     }
 
 
-def summarise_ball(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
-    """Per robot and method, walks onto a ball: the share whose foot came down on it (exact
-    binomial interval), the share that did so without touching it before, falls, steps."""
-    out: dict[str, dict[str, dict[str, object]]] = {}
-    for robot in sorted({r["robot"] for r in rows}):
-        out[robot] = {}
-        for method in METHODS:
-            mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
-            if not mine:
-                continue
-            hits = sum(r["hit"] for r in mine)
-            clean = sum(r["hit"] and r["touches"] == 0 for r in mine)
-            out[robot][method] = {
-                "placements": len(mine),
-                "hit_share": hits / len(mine),
-                "hit_share_ci": list(share_interval(hits, len(mine))[1:]),
-                "clean_hit_share": clean / len(mine),
-                "clean_hit_share_ci": list(share_interval(clean, len(mine))[1:]),
-                "touched_share": float(np.mean([r["touches"] > 0 for r in mine])),
-                "falls": int(sum(r["fell"] for r in mine)),
-                "steps_median": float(np.median([r["steps"] for r in mine])),
-            }
-    return out
-
-
-def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
-    """Per robot and method: final position error (mean, 95th percentile) [cm], heading error
-    [deg], steps, share of targets hit (``plan.closed_loop.is_hit``), falls, and the share hit of
-    the walks that did not fall."""
+def per_method(
+    rows: list[dict[str, object]], summary: Callable[[list[dict[str, object]]], dict]
+) -> dict[str, dict[str, dict[str, object]]]:
+    """``summary`` of each robot and method's rows (``METHODS`` order), per robot and method."""
     out: dict[str, dict[str, dict[str, object]]] = {}
     for robot in sorted({r["robot"] for r in rows}):
         out[robot] = {}
         for method in METHODS:
             mine = [r for r in rows if r["robot"] == robot and r["method"] == method]
             if mine:
-                out[robot][method] = _method_summary(mine)
+                out[robot][method] = summary(mine)
     return out
+
+
+def _ball_summary(mine: list[dict[str, object]]) -> dict[str, object]:
+    hits = sum(r["hit"] for r in mine)
+    clean = sum(r["hit"] and r["touches"] == 0 for r in mine)
+    return {
+        "placements": len(mine),
+        "hit_share": hits / len(mine),
+        "hit_share_ci": list(share_interval(hits, len(mine))[1:]),
+        "clean_hit_share": clean / len(mine),
+        "clean_hit_share_ci": list(share_interval(clean, len(mine))[1:]),
+        "touched_share": float(np.mean([r["touches"] > 0 for r in mine])),
+        "falls": int(sum(r["fell"] for r in mine)),
+        "steps_median": float(np.median([r["steps"] for r in mine])),
+    }
+
+
+def summarise_ball(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
+    """Per robot and method, walks onto a ball: the share whose foot came down on it (exact
+    binomial interval), the share that did so without touching it before, falls, steps."""
+    return per_method(rows, _ball_summary)
+
+
+def summarise_planning(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:
+    """Per robot and method: final position error (mean, 95th percentile) [cm], heading error
+    [deg], steps, share of targets hit (``plan.closed_loop.is_hit``), falls, and the share hit of
+    the walks that did not fall."""
+    return per_method(rows, _method_summary)
 
 
 def compare_methods(rows: list[dict[str, object]]) -> dict[str, dict[str, dict[str, object]]]:

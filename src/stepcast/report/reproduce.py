@@ -395,7 +395,8 @@ def _soccer_robots(
     return walkers, predictors, about
 
 
-def run_ball(
+def run_soccer(
+    task: str,
     footprint: dict[str, FittedModel],
     individuals: dict[str, Individual],
     imported: tuple[str, ...],
@@ -404,45 +405,25 @@ def run_ball(
     engine: Engine | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[Planning, dict[str, dict[str, str]]]:
-    """Every method stepping onto a tennis ball (``planning.evaluate_planning`` with a ball) on
-    ``_soccer_robots``; returns the walks and, per robot, its group and mode
-    (``metrics["ball"]["robots"]``)."""
+    """On ``_soccer_robots``, every method ``task``: "ball", stepping onto a tennis ball
+    (``planning.evaluate_planning`` with a ball, ``config.ball_placements`` per robot and
+    method), or "kick", kicking a KidSize ball toward a goal around 0-3 other robots
+    (``kick.evaluate_kicks``, ``config.kicks``); returns the walks and, per robot, its group
+    and mode (``metrics[task]["robots"]``)."""
+    from stepcast.report.kick import evaluate_kicks, summarise_kicks
     from stepcast.report.planning import evaluate_planning, summarise_ball
     from stepcast.sim.ball import TENNIS_BALL
 
     walkers, predictors, about = _soccer_robots(
         footprint, individuals, imported, config, models_folder
     )
-    rows = evaluate_planning(
-        predictors,
-        config.ball_placements,
-        config.seed,
-        engine,
-        individuals=walkers,
-        progress=progress,
-        ball=TENNIS_BALL,
-    )
+    if task == "kick":
+        rows = evaluate_kicks(predictors, walkers, config.kicks, config.seed, engine,
+                              progress=progress)  # fmt: skip
+        return Planning(summarise_kicks(rows), rows), about
+    rows = evaluate_planning(predictors, config.ball_placements, config.seed, engine,
+                             individuals=walkers, progress=progress, ball=TENNIS_BALL)  # fmt: skip
     return Planning(summarise_ball(rows), rows), about
-
-
-def run_kick(
-    footprint: dict[str, FittedModel],
-    individuals: dict[str, Individual],
-    imported: tuple[str, ...],
-    config: ReproduceConfig,
-    models_folder: Path,
-    engine: Engine | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> tuple[Planning, dict[str, dict[str, str]]]:
-    """Every method kicking a KidSize ball toward a goal around 0-3 other robots
-    (``kick.evaluate_kicks``, ``config.kicks`` per robot and method) on ``_soccer_robots``."""
-    from stepcast.report.kick import evaluate_kicks, summarise_kicks
-
-    walkers, predictors, about = _soccer_robots(
-        footprint, individuals, imported, config, models_folder
-    )
-    rows = evaluate_kicks(predictors, walkers, config.kicks, config.seed, engine, progress=progress)
-    return Planning(summarise_kicks(rows), rows), about
 
 
 def imported_robots(config: ReproduceConfig) -> tuple[str, ...]:
@@ -656,16 +637,14 @@ def reproduce(
             )
             feedback.metrics["detection"] = extracted[1][1]
             write_table(pd.DataFrame(feedback.planning.rows), tmp / "planning-feedback.parquet")
-        ball = None
-        if config.ball_placements:
-            of_ball = (footprint, individuals, imported if found else (), config, tmp / "models")
-            ball = stages.run("ball", lambda: run_ball(*of_ball, engine, stages.progress("ball")))
-            write_table(pd.DataFrame(ball[0].rows), tmp / "ball.parquet")
-        kick = None
-        if config.kicks:
-            of_kick = (footprint, individuals, imported if found else (), config, tmp / "models")
-            kick = stages.run("kick", lambda: run_kick(*of_kick, engine, stages.progress("kick")))
-            write_table(pd.DataFrame(kick[0].rows), tmp / "kick.parquet")
+        soccer = {}  # the tennis ball's walks and the kicks, where the config asks for them
+        for task, asked in (("ball", config.ball_placements), ("kick", config.kicks)):
+            if asked:
+                of_task = (task, footprint, individuals, imported if found else (), config,
+                           tmp / "models", engine, stages.progress(task))  # fmt: skip
+                soccer[task] = stages.run(task, lambda of_task=of_task: run_soccer(*of_task))
+                write_table(pd.DataFrame(soccer[task][0].rows), tmp / f"{task}.parquet")
+        ball, kick = soccer.get("ball"), soccer.get("kick")
         metrics = _metrics(
             config, extracted[0], steps, experiments, planning, feedback, found, ball, kick
         )
