@@ -681,7 +681,7 @@ def _kick(t: pd.DataFrame, about: dict) -> list[str]:
         aimed = one(mine, model=METHODS[0], metric="on_target_share")
         verdict = (
             "met" if aimed["low"] >= KICK_GOAL
-            else "not met" if aimed["high"] < KICK_GOAL
+            else f"not met (the interval lies below {KICK_GOAL:.0%})" if aimed["high"] < KICK_GOAL
             else f"undecided (the interval spans {KICK_GOAL:.0%})"
         )  # fmt: skip
         goals.append(f"{robot} {interval_text(aimed, 0, 100)} %: {verdict}")
