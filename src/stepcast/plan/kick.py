@@ -33,7 +33,11 @@ from stepcast.plan.route import inflate, routes
 
 #: the kick's headings tried either side of the direction from the ball to the goal [rad]
 OFFSETS = tuple(math.radians(d) for d in (-1.5, -0.5, 0.5, 1.5))
-KICK_GAP = 0.20  # [m]: from the kicking foot's toe to the ball at the staging pose: a run-up (tuning seed 5)
+#: [m]: from the kicking foot's toe to the ball at the staging pose, a run-up. On tuning seed 5
+#: (15 kicks per robot, kinematic planner), with the other foot stepping first: 17.5 cm, 40 of
+#: 45 successes and median rolls of 1.78, 1.28, 0.70 m (ariane, conny, the OP3); 15 cm, 37;
+#: 20 cm with either foot first (as before), 38 and 1.22, 0.81, 0.57 m
+KICK_GAP = 0.175
 #: walking on through the ball, forward: the open-loop gait's command limit (``COMMAND_LIMIT``)
 #: by default; a gait that can walk faster kicks harder (``kick_ball``'s ``forward``)
 KICK_FORWARD = 0.6
@@ -311,6 +315,12 @@ def kick_ball(
             walk.fell = again.fell
         if walk.fell:
             return kick
+        # the run-up starts with the other foot's step: the kicking foot meets the ball at the
+        # same point of its swing whichever foot the walk ended on (tuning seed 5, below)
+        if robot.swing_leg == approach.leg:
+            landing = robot.step(np.zeros(3))
+            kick.steps += 1
+            walk.obstacle_touches += int(landing.touched_obstacle)
         before = robot.ball_true()
         for _ in range(KICK_STEPS):
             landing = robot.step((forward, 0.0, 0.0))
