@@ -21,7 +21,6 @@ stance is in sight, the policy is the one above.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,7 +32,7 @@ from stepcast.errors import PlanningError
 from stepcast.gait.cpg import LEFT, LEGS, RIGHT
 from stepcast.geometry import Pose, compose, midpose, relative, rotate, wrap_angle
 from stepcast.plan.footstep_model import FootstepModel
-from stepcast.plan.route import clear, fit, path_length, route
+from stepcast.plan.route import clear, fit, length_left, route
 
 #: Steps after which a plan, or a walk, gives up (the planner's longest plans are about 100).
 MAX_STEPS = 150
@@ -99,18 +98,25 @@ class FootstepPlanner:
         partner = self._partner(target, target_leg) if partner is None else _floats(partner)
         feet_now = (_floats(feet[0]), _floats(feet[1]))
         stance = _stance(target, partner, target_leg)
-        if circles is not None and len(circles):
-            here = midpose(feet_now[0], feet_now[1])
-            via = route(here, stance, circles)
+        around = circles is not None and len(circles) > 0
+        if around:
+            via = route(midpose(feet_now[0], feet_now[1]), stance, circles).tolist()
             if len(via) > 1:
-                g = self._toward(here, via[0], path_length(here, via), _floats(g_now))
-                pose = compose(feet_now[support_leg], self.model.footstep_tuple(g, 1 - support_leg))
+                g, pose = self._via_step(feet_now, support_leg, via, _floats(g_now))
                 return np.array(g), np.array(pose), False
-        straight = circles is not None and len(circles) > 0
         g, pose, final = self._choose(
-            feet_now, support_leg, _floats(g_now), target, target_leg, partner, stance, straight
+            feet_now, support_leg, _floats(g_now), target, target_leg, partner, stance, around
         )
         return np.array(g), np.array(pose), final
+
+    def _via_step(
+        self, feet: Sequence[Pose], support_leg: int, via: list[list[float]], g_now: Pose
+    ) -> tuple[Pose, Pose]:
+        """A step toward the next corner ``via[0]`` of a path around obstacles (the goal stance
+        out of sight): the command and the predicted landing pose (world)."""
+        here = midpose(feet[0], feet[1])
+        g = self._toward(here, via[0], length_left(here, via), g_now)
+        return g, compose(feet[support_leg], self.model.footstep_tuple(g, 1 - support_leg))
 
     def _choose(
         self,
@@ -276,12 +282,7 @@ class FootstepPlanner:
                 ):
                     via = via[1:]
             if len(via) > 1:
-                left = math.hypot(via[0][0] - here[0], via[0][1] - here[1]) + sum(
-                    math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(via)
-                )
-                g = self._toward(here, via[0], left, g)
-                leg = 1 - support_leg
-                pose = compose(feet[support_leg], self.model.footstep_tuple(g, leg))
+                g, pose = self._via_step(feet, support_leg, via, g)
                 final = False
             else:
                 g, pose, final = self._choose(

@@ -11,6 +11,7 @@ are the via points the walk heads for (``planner.FootstepPlanner`` with ``obstac
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -60,10 +61,10 @@ def clear(a: Sequence[float], b: Sequence[float], circles: list[list[float]]) ->
     return True
 
 
-def inside(point: ArrayLike, circles: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Which of ``circles`` contain ``point`` (2,)."""
-    p = np.asarray(point, dtype=np.float64)[:2]
-    return ((circles[:, :2] - p) ** 2).sum(axis=1) < circles[:, 2] ** 2
+def inside(points: ArrayLike, circles: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which of ``circles`` (n, 3) contain each of ``points`` (..., 2): shape (..., n)."""
+    gap = np.asarray(points, dtype=np.float64)[..., None, :2] - circles[:, :2]
+    return (gap * gap).sum(axis=-1) < circles[:, 2] ** 2
 
 
 def fit(circles: ArrayLike, *points: ArrayLike) -> NDArray[np.float64]:
@@ -105,8 +106,7 @@ def routes(
     if direct.all():
         return [g[None].copy() for g in goals]
     corners = (circles[:, None, :2] + circles[:, None, 2:] * _RING[None]).reshape(-1, 2)
-    gap = corners[:, None, :] - circles[None, :, :2]
-    corners = corners[~((gap * gap).sum(axis=2) < circles[None, :, 2] ** 2).any(axis=1)]
+    corners = corners[~inside(corners, circles).any(axis=1)]
     nodes = np.vstack([start, corners])
     n = len(nodes)
     i, j = np.triu_indices(n, 1)
@@ -156,7 +156,9 @@ def _shortest(
     return np.array(distance), np.array(previous)
 
 
-def path_length(start: ArrayLike, via: NDArray[np.float64]) -> float:
-    """The length of the path from ``start`` through ``via`` (k, 2) [m]."""
-    points = np.vstack([np.asarray(start, dtype=np.float64)[:2], via])
-    return float(np.hypot(*np.diff(points, axis=0).T).sum())
+def length_left(here: Sequence[float], via: list[list[float]]) -> float:
+    """The length of the path from ``here`` through ``via`` (a list of [x, y]) [m], leg by leg
+    in scalar code (the planner asks every step it walks around obstacles); numpy's hypot, as
+    the closed loop has always measured it."""
+    points = [here, *via]
+    return sum(float(np.hypot(b[0] - a[0], b[1] - a[1])) for a, b in itertools.pairwise(points))
