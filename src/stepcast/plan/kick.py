@@ -26,7 +26,7 @@ from stepcast.errors import FellError
 from stepcast.gait.cpg import LEFT, RIGHT
 from stepcast.geometry import midpose, wrap_angle
 from stepcast.plan.ball import BallRobot, ball_side, ball_target
-from stepcast.plan.closed_loop import Walk, walk_to
+from stepcast.plan.closed_loop import MeasuredStep, Walk, walk_to
 from stepcast.plan.footstep_model import FootstepModel
 from stepcast.plan.planner import FACE_GOAL, FootstepPlanner
 from stepcast.plan.route import inflate, routes
@@ -287,6 +287,14 @@ def kick_ball(
     )
     walk = walk_to(robot, planner, start, approach.leg, moving=target_now, obstacles=circles_now)
     kick = Kick(approach, goal_direction, walk, steps=walk.steps)
+
+    def step(command: ArrayLike, counted: bool = True) -> MeasuredStep:
+        """One step of the kick's own (``counted`` in its steps), its obstacle touches kept."""
+        landing = robot.step(command)
+        kick.steps += int(counted)
+        walk.obstacle_touches += int(landing.touched_obstacle)
+        return landing
+
     try:
         # the walk may end on a step still turning or walking (the rate limiter carries the
         # command on) and turn the robot off the ball's line: step on the spot until it has
@@ -298,9 +306,7 @@ def kick_ball(
             for _ in range(SETTLE_STEPS):
                 if float(np.abs(robot.g).max()) < SETTLED:
                     break
-                landing = robot.step(np.zeros(3))
-                kick.steps += 1
-                walk.obstacle_touches += int(landing.touched_obstacle)
+                step(np.zeros(3))
             target = target_now()
             foot = robot.feet()[approach.leg]
             off = float(np.hypot(*(foot[:2] - target[:2])))
@@ -316,23 +322,17 @@ def kick_ball(
         if walk.fell:
             return kick
         # the run-up starts with the other foot's step: the kicking foot meets the ball at the
-        # same point of its swing whichever foot the walk ended on (tuning seed 5, below)
+        # same point of its swing whichever foot the walk ended on (tuning seed 5, ``KICK_GAP``)
         if robot.swing_leg == approach.leg:
-            landing = robot.step(np.zeros(3))
-            kick.steps += 1
-            walk.obstacle_touches += int(landing.touched_obstacle)
+            step(np.zeros(3))
         before = robot.ball_true()
         for _ in range(KICK_STEPS):
-            landing = robot.step((forward, 0.0, 0.0))
-            kick.steps += 1
-            walk.obstacle_touches += int(landing.touched_obstacle)
-            if landing.touched_ball:
+            if step((forward, 0.0, 0.0)).touched_ball:
                 kick.kicked = True
                 break
         last = robot.ball_true()
         for _ in range(ROLL_STEPS if kick.kicked else 0):
-            landing = robot.step(np.zeros(3))
-            walk.obstacle_touches += int(landing.touched_obstacle)
+            step(np.zeros(3), counted=False)  # watching the ball roll
             now = robot.ball_true()
             if float(np.hypot(*(now - last))) < STOPPED:
                 break
